@@ -1,0 +1,328 @@
+"""Manifold constraints h(q, c) = 0 with analytic Jacobians, and Newton-Raphson projection.
+
+Three constraints, one per scenario (REFERENCE section 2):
+
+* ``OrientationConstraint`` (2 rows): one axis of a frame stays along a fixed world axis.
+* ``ClosedChainConstraint`` (6 rows): the two hands hold a tray of condition c = (d1, d2, th).
+* ``ClosedChainLevelConstraint`` (8 rows): the closed chain plus a level tray (normal up).
+
+Projection is paper eq. (1): q <- q - lambda J(q)^+ h(q), iterated until ||h|| <= tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from scipy.linalg.lapack import dposv
+
+from .robot import RobotModel
+
+
+def _solve_spd(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
+    """Solve a x = b for a small symmetric positive definite a (LAPACK dposv: ~1 us, where
+    numpy.linalg.solve costs ~12 us of call overhead at this size)."""
+    _, x, info = dposv(a, b)
+    return x, info
+
+_LOCAL = pin.ReferenceFrame.LOCAL
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+TRAY_CONDITION_LOWER = np.array([0.2, 0.02, 0.0])
+"""Lower bounds of c = (tray length d1 [m], handle length d2 [m], handle angle th [rad])."""
+TRAY_CONDITION_UPPER = np.array([0.6, 0.1, np.pi / 2])
+"""Upper bounds of c = (d1 [m], d2 [m], th [rad])."""
+
+
+def _rot_x(angle_rad: float) -> np.ndarray:
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def hand_to_hand_transform(c: np.ndarray) -> pin.SE3:
+    """Target transform T_c from the left hand TCP to the right hand TCP for condition c.
+
+    l = d1 + 2 d2 cos(th), T_c = (Rx(pi - 2 th), [0, l sin th, l cos th]) (REFERENCE section 2).
+    """
+    d1, d2, th = c
+    length = d1 + 2.0 * d2 * np.cos(th)
+    return pin.SE3(_rot_x(np.pi - 2.0 * th), np.array([0.0, length * np.sin(th), length * np.cos(th)]))
+
+
+def tray_placement(c: np.ndarray) -> pin.SE3:
+    """Pose of the tray centre in the left hand TCP frame: p = [0, d1/2 sin th, d2 + d1/2 cos th],
+    R = Rx(-(pi/2 + th)). The tray is a 0.75 d1 x d1 x 0.01 m box; its normal is its local z."""
+    d1, d2, th = c
+    return pin.SE3(_rot_x(-(np.pi / 2 + th)), np.array([0.0, 0.5 * d1 * np.sin(th), d2 + 0.5 * d1 * np.cos(th)]))
+
+
+def tray_size_m(c: np.ndarray) -> np.ndarray:
+    """Tray box edge lengths (0.75 d1, d1, 0.01) in metres."""
+    return np.array([0.75 * c[0], c[0], 0.01])
+
+
+class Constraint:
+    """Base class: an equality constraint h(q, c) = 0 on the configuration of ``robot``.
+
+    Attributes:
+        robot: the kinematic model (its ``data`` is used as scratch space).
+        dim: number of constraint rows m.
+        condition_lower, condition_upper: bounds of the condition c, shape (l,) (l may be 0).
+        default_condition: a valid c, shape (l,).
+    """
+
+    dim: int = 0
+    condition_lower = np.zeros(0)
+    condition_upper = np.zeros(0)
+    default_condition = np.zeros(0)
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+
+    @property
+    def condition_dim(self) -> int:
+        """Size of the condition vector c."""
+        return len(self.condition_lower)
+
+    def check_condition(self, c) -> np.ndarray:
+        """Return c as a float array, or raise ValueError naming what is wrong with it."""
+        c = np.asarray([] if c is None else c, dtype=float).reshape(-1)
+        if c.shape != (self.condition_dim,):
+            raise ValueError(f"condition must have {self.condition_dim} values for {type(self).__name__}, got {c.size}")
+        if not np.all(np.isfinite(c)):
+            raise ValueError(f"condition contains NaN or infinite values: {c}")
+        bad = (c < self.condition_lower - 1e-12) | (c > self.condition_upper + 1e-12)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueError(
+                f"condition[{i}] = {c[i]:.6g} is outside [{self.condition_lower[i]:.6g}, {self.condition_upper[i]:.6g}]"
+            )
+        return c
+
+    def value_and_jacobian(self, q: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """h(q, c), shape (m,), and dh/dq, shape (m, nq). Inputs are assumed validated."""
+        raise NotImplementedError  # implemented by every subclass below
+
+    def value(self, q: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """h(q, c), shape (m,)."""
+        return self.value_and_jacobian(q, c)[0]
+
+    def residual(self, q, c=None) -> float:
+        """||h(q, c)|| after validating q and c."""
+        q = self.robot.check_configuration(q)
+        c = self.check_condition(c)
+        return float(np.linalg.norm(self.value(q, c)))
+
+
+def _axis_rows(
+    rotation: np.ndarray, jac_local: np.ndarray, local_axis: np.ndarray, skew_axis: np.ndarray, basis: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stereographic chart of a frame axis around its world target (2 rows, single root).
+
+    a = R u is the axis u of the frame in the world; a' = B a with the target as B's last row.
+    The chart h = (a'_1, a'_2) / (1 + a'_3) is zero only at a = target (the flipped axis
+    a = -target is the chart's pole, not a root). With the frame's body angular Jacobian J_w,
+    da/dq = R (J_w x u) = -R [u]x J_w.
+
+    Args:
+        rotation: frame rotation R in the world, (3, 3).
+        jac_local: the frame's LOCAL (body) Jacobian, (6, nq).
+        local_axis: u, (3,); skew_axis: [u]x, (3, 3); basis: B, (3, 3).
+    """
+    br = basis @ rotation
+    ab = br @ local_axis
+    da = -br @ (skew_axis @ jac_local[3:])
+    denom = 1.0 + ab[2]
+    h = ab[:2] / denom
+    jac = da[:2] / denom - np.outer(ab[:2] / denom**2, da[2])
+    return h, jac
+
+
+def _basis_with_last(target: np.ndarray) -> np.ndarray:
+    """An orthonormal 3x3 matrix whose last row is ``target`` (unit)."""
+    t = target / np.linalg.norm(target)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(t[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(helper, t)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(t, e1)
+    return np.stack([e1, e2, t])
+
+
+class OrientationConstraint(Constraint):
+    """Keep ``local_axis`` of ``frame`` along ``world_axis`` (2 rows; scenario 1).
+
+    The default keeps the hand TCP's x axis pointing up, so a held cup stays upright.
+    """
+
+    dim = 2
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        frame: str | None = None,
+        local_axis=(1.0, 0.0, 0.0),
+        world_axis=(0.0, 0.0, 1.0),
+    ) -> None:
+        super().__init__(robot)
+        self.frame = frame or robot.ee_frames[0]
+        self.frame_id = robot.model.getFrameId(self.frame)
+        self.local_axis = np.asarray(local_axis, dtype=float) / np.linalg.norm(local_axis)
+        self.world_axis = np.asarray(world_axis, dtype=float) / np.linalg.norm(world_axis)
+        self._basis = _basis_with_last(self.world_axis)
+        self._skew = _skew(self.local_axis)
+
+    def value_and_jacobian(self, q, c):
+        m, d = self.robot.model, self.robot.data
+        pin.computeJointJacobians(m, d, q)
+        rotation = pin.updateFramePlacement(m, d, self.frame_id).rotation
+        jac = pin.getFrameJacobian(m, d, self.frame_id, _LOCAL)
+        return _axis_rows(rotation, jac, self.local_axis, self._skew, self._basis)
+
+    def axis_alignment(self, q) -> float:
+        """Cosine between the constrained axis and its world target at q (1 = aligned)."""
+        rot = self.robot.frame_pose(q, self.frame).rotation
+        return float(self.world_axis @ (rot @ self.local_axis))
+
+
+class ClosedChainConstraint(Constraint):
+    """Both hands hold a tray: T_left^-1 T_right = T_c (6 rows; scenario 2).
+
+    E = T_c^-1 T_left(q)^-1 T_right(q), h = log6(E) (linear part, then angular). With body
+    Jacobians J_l, J_r of the hand frames, the body velocity of E is J_r - Ad(M_lr^-1) J_l
+    (M_lr = T_left^-1 T_right), so dh/dq = Jlog6(E) (J_r - Ad(M_lr^-1) J_l).
+    """
+
+    dim = 6
+    condition_lower = TRAY_CONDITION_LOWER
+    condition_upper = TRAY_CONDITION_UPPER
+    default_condition = np.array([0.4, 0.06, np.pi / 4])
+
+    def __init__(self, robot: RobotModel) -> None:
+        super().__init__(robot)
+        if len(robot.ee_frame_ids) != 2:
+            raise ValueError(f"a closed chain needs a robot with two hands, {robot.name} has {len(robot.ee_frame_ids)}")
+        self.left_id, self.right_id = robot.ee_frame_ids
+        self._cache_c: np.ndarray | None = None
+
+    def _set_condition(self, c: np.ndarray) -> None:
+        """Cache what depends on c only: T_c^-1 and the tray normal in the left hand frame."""
+        if self._cache_c is None or not np.array_equal(self._cache_c, c):
+            self._cache_c = np.array(c, dtype=float)
+            self._tc_inv = hand_to_hand_transform(c).inverse()
+            self._tray_normal = tray_placement(c).rotation[:, 2].copy()
+            self._tray_skew = _skew(self._tray_normal)
+
+    def _chain_rows(self, q, c) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """h, dh/dq of the chain, plus the left hand rotation and body Jacobian for reuse."""
+        self._set_condition(c)
+        m, d = self.robot.model, self.robot.data
+        pin.computeJointJacobians(m, d, q)
+        m_l = pin.updateFramePlacement(m, d, self.left_id)
+        m_r = pin.updateFramePlacement(m, d, self.right_id)
+        m_lr = m_l.actInv(m_r)
+        err = self._tc_inv * m_lr
+        jl = pin.getFrameJacobian(m, d, self.left_id, _LOCAL)
+        jr = pin.getFrameJacobian(m, d, self.right_id, _LOCAL)
+        jac = pin.Jlog6(err) @ (jr - m_lr.inverse().action @ jl)
+        return pin.log6(err).vector, jac, m_l.rotation, jl
+
+    def value_and_jacobian(self, q, c):
+        return self._chain_rows(q, c)[:2]
+
+
+class ClosedChainLevelConstraint(ClosedChainConstraint):
+    """Closed chain plus a level tray: the tray normal points up (8 rows; scenario 3)."""
+
+    dim = 8
+
+    def __init__(self, robot: RobotModel) -> None:
+        super().__init__(robot)
+        self._basis = _basis_with_last(np.array([0.0, 0.0, 1.0]))
+
+    def value_and_jacobian(self, q, c):
+        h6, j6, rotation, jl = self._chain_rows(q, c)
+        # Tray normal in the left TCP frame: Rx(-(pi/2 + th)) e_z, cached per condition.
+        h2, j2 = _axis_rows(rotation, jl, self._tray_normal, self._tray_skew, self._basis)
+        return np.concatenate([h6, h2]), np.vstack([j6, j2])
+
+
+@dataclass(frozen=True)
+class ProjectionResult:
+    """Outcome of a Newton-Raphson projection.
+
+    Attributes:
+        q: the last iterate, shape (nq,), radians.
+        converged: ||h(q)|| <= tolerance and q inside the joint limits.
+        iterations: Newton steps taken.
+        residual: ||h(q)|| at the end.
+        reason: "converged", "max_iterations" or "diverged".
+    """
+
+    q: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    reason: str
+
+
+def project(
+    constraint: Constraint,
+    q0: np.ndarray,
+    c: np.ndarray | None = None,
+    tolerance: float = 1e-4,
+    max_iterations: int = 100,
+    step: float = 1.0,
+    damping: float = 1e-10,
+    max_step_rad: float = np.pi,
+    validate: bool = True,
+) -> ProjectionResult:
+    """Project q0 onto the manifold h(q, c) = 0 by paper eq. (1).
+
+    Each step solves dq = J^T (J J^T + damping I)^-1 h (the least-norm step, J^+ h), limits
+    its largest joint change to ``max_step_rad`` and applies q <- q - step dq; iterates are
+    clipped to the joint limits, so a converged result always lies within them.
+
+    Args:
+        constraint: the constraint h.
+        q0: start configuration, shape (nq,), radians.
+        c: condition, shape (l,) (None for none).
+        tolerance: convergence threshold on ||h|| (m and rad mixed, as the reference does).
+        max_iterations: Newton step cap.
+        step: lambda of eq. (1).
+        damping: Tikhonov term keeping the solve defined near singularities.
+        max_step_rad: cap on the largest joint change of one step.
+        validate: check shapes and values of q0 and c (planners pass False in hot loops).
+    """
+    robot = constraint.robot
+    if validate:
+        q0 = robot.check_configuration(q0, "q0")
+        c = constraint.check_condition(c)
+    elif c is None:
+        c = constraint.default_condition
+    lower, upper = robot.lower_rad, robot.upper_rad
+    q = np.clip(q0, lower, upper)
+    eye = damping * np.eye(constraint.dim)
+    norm = np.inf
+    for it in range(max_iterations + 1):
+        h, jac = constraint.value_and_jacobian(q, c)
+        norm = float(np.linalg.norm(h))
+        if norm <= tolerance:
+            return ProjectionResult(q, True, it, norm, "converged")
+        if not np.isfinite(norm) or it == max_iterations:
+            break
+        y, info = _solve_spd(jac @ jac.T + eye, h)
+        if info != 0:  # singular even with damping: least squares
+            y = np.linalg.lstsq(jac @ jac.T, h, rcond=None)[0]
+        dq = jac.T @ y
+        biggest = np.max(np.abs(dq))
+        if biggest > max_step_rad:
+            dq *= max_step_rad / biggest
+        q = np.clip(q - step * dq, lower, upper)
+    reason = "diverged" if not np.isfinite(norm) else "max_iterations"
+    return ProjectionResult(q, False, max_iterations, norm, reason)

@@ -1,0 +1,277 @@
+"""Signed distance field over a voxel grid: build, trilinear lookup, envelope distance.
+
+The SDF labels the paper's distance network: ``d_min(q) = min over the robot's envelope spheres
+of (SDF at the sphere centre - sphere radius)`` (REFERENCE sections 3 and 7). Lookups exist in
+numpy (labels, checks) and torch (differentiable w.r.t. the points, for batched use and
+gradients).
+
+Conventions:
+
+- ``values_m[ix, iy, iz]`` is the signed distance at the centre of cell ``(ix, iy, iz)``, metres,
+  negative inside obstacles.
+- Built from occupancy with Euclidean distance transforms (``from_occupancy``), the value
+  approximates the distance to the boundary of the occupied cells' union: a free cell holds
+  (distance from its centre to the nearest occupied cell centre) - res/2, an occupied cell holds
+  -((distance to the nearest free cell centre) - res/2). Both are exact for a face-on neighbour
+  (the boundary is half a cell from each centre); diagonally they overestimate the magnitude by
+  at most about 0.37 cell.
+- Between cell centres the field is trilinear. Points outside the grid are clamped to the border
+  cells, and where that border value is positive the point's distance to the grid box is added:
+  outside the map counts as free space, so the field keeps growing away from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from scipy import ndimage
+
+from lpo_planner.geometry import GridSpec, as_points
+
+
+def _grid_diagonal_m(spec: GridSpec) -> float:
+    """Length of the grid box diagonal, metres: an upper bound on any distance seen inside it."""
+    return float(np.linalg.norm(spec.shape_array * spec.resolution_m))
+
+
+def _corner_stack(values: np.ndarray) -> np.ndarray:
+    """The 8 trilinear corner values of every base cell, shape (nx * ny * nz, 8).
+
+    Row ``(ix * ny + iy) * nz + iz`` holds the values at ``(ix + dx, iy + dy, iz + dz)`` in the
+    order ``dx * 4 + dy * 2 + dz``; indices past the last cell repeat it (they only ever get
+    weight 0). One gather of 8 contiguous values per point is much faster than 8 gathers.
+    """
+    padded = np.pad(values, ((0, 1), (0, 1), (0, 1)), mode="edge")
+    nx, ny, nz = values.shape
+    corners = [
+        padded[dx : dx + nx, dy : dy + ny, dz : dz + nz]
+        for dx in (0, 1)
+        for dy in (0, 1)
+        for dz in (0, 1)
+    ]
+    return np.ascontiguousarray(np.stack(corners, axis=-1).reshape(-1, 8))
+
+
+@dataclass(frozen=True, eq=False)
+class SignedDistanceField:
+    """Signed distance samples at cell centres (see the module docstring for conventions).
+
+    Equality is identity; ``values_m`` is read-only.
+
+    Attributes:
+        values_m: Signed distance at each cell centre, metres, shape ``spec.shape``
+            (float32 or float64; integer input becomes float64), negative inside obstacles.
+        spec: Grid layout.
+    """
+
+    values_m: np.ndarray
+    spec: GridSpec
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.spec, GridSpec):
+            raise ValueError(f"SignedDistanceField spec must be a GridSpec, got {type(self.spec).__name__}")
+        values = np.array(self.values_m)
+        if values.dtype not in (np.float32, np.float64):
+            if not (np.issubdtype(values.dtype, np.number) or values.dtype == bool):
+                raise ValueError(f"SignedDistanceField values_m must be numeric, got dtype {values.dtype}")
+            values = values.astype(np.float64)
+        if values.shape != self.spec.shape:
+            raise ValueError(
+                f"SignedDistanceField values_m has shape {values.shape}, spec.shape is {self.spec.shape}"
+            )
+        if not np.all(np.isfinite(values)):
+            raise ValueError("SignedDistanceField values_m must be finite (found NaN or inf)")
+        values.setflags(write=False)
+        object.__setattr__(self, "values_m", values)
+
+    @classmethod
+    def from_occupancy(cls, occupancy: np.ndarray, spec: GridSpec) -> SignedDistanceField:
+        """Build the SDF of an occupancy grid with Euclidean distance transforms.
+
+        Free cells get ``edt_free - res/2``, occupied cells ``-(edt_occupied - res/2)``, where
+        ``edt_free`` is the distance from a free cell centre to the nearest occupied centre and
+        ``edt_occupied`` from an occupied centre to the nearest free one (scipy's
+        ``distance_transform_edt`` with ``sampling = resolution_m``). A grid with no occupied
+        cell holds the constant ``+(grid diagonal)`` everywhere, one fully occupied
+        ``-(grid diagonal)``: larger in magnitude than any value a mixed grid can hold.
+
+        Args:
+            occupancy: Occupied cells, bool (or 0/1), shape ``spec.shape`` = (nx, ny, nz).
+            spec: Grid layout.
+        """
+        if not isinstance(spec, GridSpec):
+            raise ValueError(f"from_occupancy spec must be a GridSpec, got {type(spec).__name__}")
+        occ = np.asarray(occupancy)
+        if occ.ndim != 3:
+            raise ValueError(f"from_occupancy needs a 3-D occupancy grid, got {occ.ndim}-D shape {occ.shape}")
+        if occ.shape != spec.shape:
+            raise ValueError(f"from_occupancy occupancy has shape {occ.shape}, spec.shape is {spec.shape}")
+        if occ.dtype != bool:
+            if not np.issubdtype(occ.dtype, np.number) or not np.all(np.isin(occ, (0, 1))):
+                raise ValueError("from_occupancy occupancy must be boolean (or hold only 0 and 1)")
+            occ = occ.astype(bool)
+        res = spec.resolution_m
+        n_occupied = int(occ.sum())
+        if n_occupied == 0:
+            return cls(np.full(spec.shape, _grid_diagonal_m(spec)), spec)
+        if n_occupied == occ.size:
+            return cls(np.full(spec.shape, -_grid_diagonal_m(spec)), spec)
+        free = ~occ
+        # edt(x) = distance from each nonzero cell to the nearest zero cell.
+        dist_free = ndimage.distance_transform_edt(free, sampling=res)
+        dist_occ = ndimage.distance_transform_edt(occ, sampling=res)
+        values = np.where(free, dist_free - 0.5 * res, -(dist_occ - 0.5 * res))
+        return cls(values, spec)
+
+    # ------------------------------------------------------------------ numpy
+
+    def _numpy_corners(self) -> np.ndarray:
+        corners = self._cache.get("numpy")
+        if corners is None:
+            corners = _corner_stack(np.asarray(self.values_m, dtype=np.float64))
+            self._cache["numpy"] = corners
+        return corners
+
+    def interpolate(self, points_m: np.ndarray) -> np.ndarray:
+        """Signed distance at points, trilinear between cell centres, metres.
+
+        Outside the grid: clamped to the border cells, plus the point's distance to the grid
+        box where the border value is positive (outside the map is free space).
+
+        Args:
+            points_m: Query points, metres, shape (N, 3), finite.
+
+        Returns:
+            Signed distances, metres, float64, shape (N,).
+        """
+        pts = as_points(points_m)
+        spec = self.spec
+        n_max = spec.shape_array - 1
+        idx = (pts - spec.origin_m) * (1.0 / spec.resolution_m) - 0.5
+        np.clip(idx, 0.0, n_max, out=idx)
+        base = np.minimum(idx.astype(np.int64), n_max)  # idx >= 0, so truncation is floor
+        t = idx - base
+        _, ny, nz = spec.shape
+        flat = (base[:, 0] * ny + base[:, 1]) * nz + base[:, 2]
+        c = self._numpy_corners()[flat]  # (N, 8)
+        tx, ty, tz = t[:, 0:1], t[:, 1:2], t[:, 2:3]
+        c = c[:, 0:4] + tx * (c[:, 4:8] - c[:, 0:4])  # lerp x: (N, 4) ordered dy*2 + dz
+        c = c[:, 0:2] + ty * (c[:, 2:4] - c[:, 0:2])  # lerp y: (N, 2) ordered dz
+        value = c[:, 0] + tz[:, 0] * (c[:, 1] - c[:, 0])
+        below = np.maximum(spec.origin_m - pts, 0.0)
+        above = np.maximum(pts - spec.max_corner_m, 0.0)
+        outside = np.sqrt(np.einsum("ij,ij->i", below + above, below + above))
+        return np.where(value > 0.0, value + outside, value)
+
+    def envelope_min_distance(self, centres_m: np.ndarray, radii_m: np.ndarray) -> np.ndarray:
+        """Clearance of each sphere set: ``min_s (sdf(centre_s) - radius_s)``, metres.
+
+        This is the paper's ``d_min`` label for a configuration's envelope spheres.
+
+        Args:
+            centres_m: Sphere centres, metres, shape (B, S, 3).
+            radii_m: Sphere radii, metres, shape (S,) or (B, S), finite and >= 0.
+
+        Returns:
+            Minimum clearance per configuration, metres, shape (B,).
+        """
+        centres = np.asarray(centres_m, dtype=np.float64)
+        radii = np.asarray(radii_m, dtype=np.float64)
+        _check_envelope_shapes(tuple(centres.shape), tuple(radii.shape))
+        if not np.all(np.isfinite(radii)) or np.any(radii < 0.0):
+            raise ValueError("envelope_min_distance radii_m must be finite and >= 0")
+        b, s, _ = centres.shape
+        if s == 0:
+            raise ValueError("envelope_min_distance needs at least one sphere (S >= 1)")
+        d = self.interpolate(centres.reshape(-1, 3)).reshape(b, s)
+        return (d - radii).min(axis=1)
+
+    # ------------------------------------------------------------------ torch
+
+    def _torch_corners(self, dtype: torch.dtype, device: torch.device) -> torch.Tensor:
+        key = ("torch", dtype, device)
+        corners = self._cache.get(key)
+        if corners is None:
+            corners = torch.as_tensor(self._numpy_corners(), dtype=dtype, device=device)
+            self._cache[key] = corners
+        return corners
+
+    def interpolate_torch(self, points_m: torch.Tensor) -> torch.Tensor:
+        """Torch twin of ``interpolate``, differentiable w.r.t. the points.
+
+        The gradient is that of the trilinear field (piecewise, continuous in value), zero along
+        clamped axes inside a border half-cell, and includes the distance-to-grid term outside
+        the grid. The field is cached as a tensor per dtype and device.
+
+        Args:
+            points_m: Query points, metres, floating tensor of shape (..., 3), finite.
+
+        Returns:
+            Signed distances, metres, shape (...), same dtype and device as ``points_m``.
+        """
+        if not isinstance(points_m, torch.Tensor):
+            raise ValueError(f"interpolate_torch needs a torch.Tensor, got {type(points_m).__name__}")
+        if not points_m.is_floating_point():
+            raise ValueError(f"interpolate_torch needs floating points, got dtype {points_m.dtype}")
+        if points_m.ndim == 0 or points_m.shape[-1] != 3:
+            raise ValueError(f"interpolate_torch points_m must have shape (..., 3), got {tuple(points_m.shape)}")
+        if not bool(torch.isfinite(points_m).all()):
+            raise ValueError("interpolate_torch points_m must be finite (found NaN or inf)")
+        spec = self.spec
+        lead = points_m.shape[:-1]
+        pts = points_m.reshape(-1, 3)
+        dtype, device = pts.dtype, pts.device
+        origin = torch.as_tensor(spec.origin_m, dtype=dtype, device=device)
+        top = torch.as_tensor(spec.max_corner_m, dtype=dtype, device=device)
+        n_max = torch.as_tensor(spec.shape_array - 1, dtype=dtype, device=device)
+        idx = (pts - origin) * (1.0 / spec.resolution_m) - 0.5
+        idx = torch.minimum(torch.clamp(idx, min=0.0), n_max)
+        base = torch.minimum(idx.detach().floor(), n_max)
+        t = idx - base
+        base = base.to(torch.int64)
+        _, ny, nz = spec.shape
+        flat = (base[:, 0] * ny + base[:, 1]) * nz + base[:, 2]
+        c = self._torch_corners(dtype, device).index_select(0, flat)  # (N, 8)
+        tx, ty, tz = t[:, 0:1], t[:, 1:2], t[:, 2:3]
+        c = c[:, 0:4] + tx * (c[:, 4:8] - c[:, 0:4])
+        c = c[:, 0:2] + ty * (c[:, 2:4] - c[:, 0:2])
+        value = c[:, 0] + tz[:, 0] * (c[:, 1] - c[:, 0])
+        gap = torch.clamp(origin - pts, min=0.0) + torch.clamp(pts - top, min=0.0)
+        sq = (gap * gap).sum(dim=1)
+        # sqrt has an infinite derivative at 0: take it only where the point is outside.
+        outside = torch.where(sq > 0.0, torch.sqrt(torch.where(sq > 0.0, sq, torch.ones_like(sq))), torch.zeros_like(sq))
+        value = torch.where(value > 0.0, value + outside, value)
+        return value.reshape(lead)
+
+    def envelope_min_distance_torch(self, centres_m: torch.Tensor, radii_m: torch.Tensor) -> torch.Tensor:
+        """Torch twin of ``envelope_min_distance``, differentiable w.r.t. centres (and radii).
+
+        Args:
+            centres_m: Sphere centres, metres, shape (B, S, 3).
+            radii_m: Sphere radii, metres, shape (S,) or (B, S) (tensor or array-like).
+
+        Returns:
+            Minimum clearance per configuration, metres, shape (B,). The gradient of the min
+            is shared among tied spheres (``torch.amin``).
+        """
+        if not isinstance(centres_m, torch.Tensor):
+            raise ValueError(f"envelope_min_distance_torch needs a torch.Tensor, got {type(centres_m).__name__}")
+        radii = torch.as_tensor(radii_m, dtype=centres_m.dtype, device=centres_m.device)
+        _check_envelope_shapes(tuple(centres_m.shape), tuple(radii.shape))
+        if centres_m.shape[1] == 0:
+            raise ValueError("envelope_min_distance_torch needs at least one sphere (S >= 1)")
+        if not bool(torch.isfinite(radii).all()) or bool((radii < 0).any()):
+            raise ValueError("envelope_min_distance_torch radii_m must be finite and >= 0")
+        return torch.amin(self.interpolate_torch(centres_m) - radii, dim=1)
+
+
+def _check_envelope_shapes(centres_shape: tuple[int, ...], radii_shape: tuple[int, ...]) -> None:
+    """Raise ValueError unless centres are (B, S, 3) and radii (S,) or (B, S)."""
+    if len(centres_shape) != 3 or centres_shape[2] != 3:
+        raise ValueError(f"envelope centres_m must have shape (B, S, 3), got {centres_shape}")
+    b, s, _ = centres_shape
+    if radii_shape not in ((s,), (b, s)):
+        raise ValueError(f"envelope radii_m must have shape ({s},) or ({b}, {s}), got {radii_shape}")
