@@ -1,0 +1,142 @@
+import numpy as np
+import pytest
+
+from lpo_planner.constraints import (
+    ClosedChainConstraint,
+    ClosedChainLevelConstraint,
+    OrientationConstraint,
+    hand_to_hand_transform,
+    project,
+    tray_placement,
+)
+
+TOL = 1e-4
+
+
+@pytest.fixture(scope="module")
+def constraints(panda, dual_panda):
+    return {
+        "orientation": OrientationConstraint(panda),
+        "closed_chain": ClosedChainConstraint(dual_panda),
+        "closed_chain_level": ClosedChainLevelConstraint(dual_panda),
+    }
+
+
+def random_condition(con, rng):
+    if con.condition_dim == 0:
+        return con.default_condition
+    return rng.uniform(con.condition_lower, con.condition_upper)
+
+
+@pytest.mark.parametrize("name", ["orientation", "closed_chain", "closed_chain_level"])
+def test_jacobian_matches_central_differences(constraints, name):
+    con = constraints[name]
+    rng = np.random.default_rng(2)
+    eps = 1e-6
+    for q in con.robot.random_configurations(rng, 10):
+        c = random_condition(con, rng)
+        _, jac = con.value_and_jacobian(q, c)
+        num = np.empty_like(jac)
+        for i in range(len(q)):
+            e = np.zeros(len(q))
+            e[i] = eps
+            num[:, i] = (con.value(q + e, c) - con.value(q - e, c)) / (2 * eps)
+        assert np.abs(jac - num).max() < 1e-6
+
+
+def _converged_ok(con, res, c):
+    assert res.residual <= TOL
+    assert con.robot.within_limits(res.q)
+    assert np.linalg.norm(con.value(res.q, c)) <= TOL
+
+
+@pytest.mark.parametrize(
+    "name, minimum", [("orientation", 0.85), ("closed_chain", 0.85), ("closed_chain_level", 0.60)]
+)
+def test_projection_from_uniform_random(constraints, name, minimum):
+    con = constraints[name]
+    rng = np.random.default_rng(3)
+    n = 150
+    converged = 0
+    for q in con.robot.random_configurations(rng, n):
+        c = random_condition(con, rng)
+        res = project(con, q, c, tolerance=TOL)
+        if res.converged:
+            converged += 1
+            _converged_ok(con, res, c)
+            if name == "orientation":  # the single-root chart lands on the intended side
+                assert con.axis_alignment(res.q) > 1 - 1e-6
+    rate = converged / n
+    print(f"{name}: {rate:.1%} of uniform random starts converge")
+    assert rate >= minimum
+
+
+@pytest.mark.parametrize("name", ["orientation", "closed_chain", "closed_chain_level"])
+def test_projection_from_noisy_manifold_points(constraints, name):
+    con = constraints[name]
+    rng = np.random.default_rng(4)
+    on_manifold = []
+    while len(on_manifold) < 60:
+        c = random_condition(con, rng)
+        res = project(con, con.robot.random_configurations(rng, 1)[0], c)
+        if res.converged:
+            on_manifold.append((res.q, c))
+    ok = 0
+    for q, c in on_manifold:
+        noisy = np.clip(q + rng.normal(0, 0.05, q.shape), con.robot.lower_rad, con.robot.upper_rad)
+        res = project(con, noisy, c)
+        if res.converged:
+            ok += 1
+            _converged_ok(con, res, c)
+    assert ok / len(on_manifold) >= 0.99
+
+
+def test_closed_chain_solution_holds_the_tray(constraints):
+    con = constraints["closed_chain"]
+    rng = np.random.default_rng(5)
+    c = np.array([0.5, 0.05, 0.3])
+    for q in con.robot.random_configurations(rng, 30):
+        res = project(con, q, c)
+        if res.converged:
+            left, right = con.robot.ee_poses(res.q)
+            rel = left.actInv(right)
+            target = hand_to_hand_transform(c)
+            assert np.allclose(rel.translation, target.translation, atol=1e-4)
+            assert np.allclose(rel.rotation, target.rotation, atol=1e-4)
+            return
+    pytest.fail("no projection converged")
+
+
+def test_level_tray_normal_points_up(constraints):
+    con = constraints["closed_chain_level"]
+    rng = np.random.default_rng(6)
+    found = 0
+    for q in con.robot.random_configurations(rng, 40):
+        c = random_condition(con, rng)
+        res = project(con, q, c)
+        if res.converged:
+            left = con.robot.ee_poses(res.q)[0]
+            normal = (left * tray_placement(c)).rotation[:, 2]
+            assert normal[2] > 1 - 1e-6
+            found += 1
+    assert found > 10
+
+
+@pytest.mark.parametrize(
+    "name, q, c, match",
+    [
+        ("orientation", np.zeros(6), None, "shape"),
+        ("orientation", np.full(7, np.nan), None, "NaN"),
+        ("orientation", np.zeros(7), [0.3], "condition must have 0"),
+        ("closed_chain", np.zeros(14), [0.3, 0.05], "condition must have 3"),
+        ("closed_chain", np.zeros(14), [0.9, 0.05, 0.2], r"condition\[0\]"),
+        ("closed_chain", np.zeros(14), [0.3, 0.05, -0.1], r"condition\[2\]"),
+        ("closed_chain_level", np.zeros(14), [0.3, np.nan, 0.2], "NaN"),
+    ],
+)
+def test_bad_input_raises_value_error(constraints, name, q, c, match):
+    con = constraints[name]
+    with pytest.raises(ValueError, match=match):
+        project(con, q, c)
+    with pytest.raises(ValueError, match=match):
+        con.residual(q, c)
