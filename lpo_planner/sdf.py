@@ -30,6 +30,9 @@ from scipy import ndimage
 
 from lpo_planner.geometry import GridSpec, as_points
 
+_NUMPY_CHUNK = 32768
+"""Points per pass in the numpy lookup (measured fastest on a 2-core machine, 2 MB L2)."""
+
 
 def _grid_diagonal_m(spec: GridSpec) -> float:
     """Length of the grid box diagonal, metres: an upper bound on any distance seen inside it."""
@@ -37,11 +40,11 @@ def _grid_diagonal_m(spec: GridSpec) -> float:
 
 
 def _corner_stack(values: np.ndarray) -> np.ndarray:
-    """The 8 trilinear corner values of every base cell, shape (nx * ny * nz, 8).
+    """The 8 trilinear corner values of every base cell, shape (8, nx * ny * nz).
 
-    Row ``(ix * ny + iy) * nz + iz`` holds the values at ``(ix + dx, iy + dy, iz + dz)`` in the
-    order ``dx * 4 + dy * 2 + dz``; indices past the last cell repeat it (they only ever get
-    weight 0). One gather of 8 contiguous values per point is much faster than 8 gathers.
+    Column ``(ix * ny + iy) * nz + iz`` holds the values at ``(ix + dx, iy + dy, iz + dz)`` in
+    rows ``dx * 4 + dy * 2 + dz``; indices past the last cell repeat it (they only ever get
+    weight 0). A lookup is then 8 gathers with one flat index, each from a contiguous row.
     """
     padded = np.pad(values, ((0, 1), (0, 1), (0, 1)), mode="edge")
     nx, ny, nz = values.shape
@@ -51,7 +54,7 @@ def _corner_stack(values: np.ndarray) -> np.ndarray:
         for dy in (0, 1)
         for dz in (0, 1)
     ]
-    return np.ascontiguousarray(np.stack(corners, axis=-1).reshape(-1, 8))
+    return np.stack(corners, axis=0).reshape(8, -1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,6 +132,7 @@ class SignedDistanceField:
     # ------------------------------------------------------------------ numpy
 
     def _numpy_corners(self) -> np.ndarray:
+        """Corner table (8, nx * ny * nz), float64, built on first use (see ``_corner_stack``)."""
         corners = self._cache.get("numpy")
         if corners is None:
             corners = _corner_stack(np.asarray(self.values_m, dtype=np.float64))
@@ -148,23 +152,54 @@ class SignedDistanceField:
             Signed distances, metres, float64, shape (N,).
         """
         pts = as_points(points_m)
+        out = np.empty(len(pts))
+        # Chunks keep the temporaries in cache: 2-3x faster than one pass over 150k points.
+        for start in range(0, len(pts), _NUMPY_CHUNK):
+            self._interpolate_chunk(pts[start : start + _NUMPY_CHUNK], out[start : start + _NUMPY_CHUNK])
+        return out
+
+    def _interpolate_chunk(self, pts: np.ndarray, out: np.ndarray) -> None:
+        """``interpolate`` on a chunk of validated points (M, 3), written into ``out`` (M,)."""
         spec = self.spec
-        n_max = spec.shape_array - 1
-        idx = (pts - spec.origin_m) * (1.0 / spec.resolution_m) - 0.5
-        np.clip(idx, 0.0, n_max, out=idx)
-        base = np.minimum(idx.astype(np.int64), n_max)  # idx >= 0, so truncation is floor
-        t = idx - base
-        _, ny, nz = spec.shape
-        flat = (base[:, 0] * ny + base[:, 1]) * nz + base[:, 2]
-        c = self._numpy_corners()[flat]  # (N, 8)
-        tx, ty, tz = t[:, 0:1], t[:, 1:2], t[:, 2:3]
-        c = c[:, 0:4] + tx * (c[:, 4:8] - c[:, 0:4])  # lerp x: (N, 4) ordered dy*2 + dz
-        c = c[:, 0:2] + ty * (c[:, 2:4] - c[:, 0:2])  # lerp y: (N, 2) ordered dz
-        value = c[:, 0] + tz[:, 0] * (c[:, 1] - c[:, 0])
-        below = np.maximum(spec.origin_m - pts, 0.0)
-        above = np.maximum(pts - spec.max_corner_m, 0.0)
-        outside = np.sqrt(np.einsum("ij,ij->i", below + above, below + above))
-        return np.where(value > 0.0, value + outside, value)
+        inv_res = 1.0 / spec.resolution_m
+        corners = self._numpy_corners()
+        flat = None
+        frac = []
+        outside_sq = None
+        for k, n in enumerate(spec.shape):
+            # Continuous index with cell centres at integers; the grid box is [-0.5, n - 0.5].
+            u = pts[:, k] * inv_res
+            u -= spec.origin_m[k] * inv_res + 0.5
+            if u.min() < -0.5 or u.max() > n - 0.5:
+                gap = u - np.clip(u, -0.5, n - 0.5)
+                gap *= gap
+                outside_sq = gap if outside_sq is None else outside_sq + gap
+            np.clip(u, 0.0, n - 1, out=u)
+            base = u.astype(np.int64)  # u >= 0: truncation is floor
+            np.minimum(base, n - 1, out=base)
+            u -= base
+            frac.append(u)
+            if flat is None:
+                flat = base
+            else:
+                flat *= n
+                flat += base
+        tx, ty, tz = frac
+        c = [np.take(corners[j], flat) for j in range(8)]  # corner (dx, dy, dz) at dx*4 + dy*2 + dz
+        for j in (0, 2, 4, 6):  # lerp along z into c[j]
+            c[j + 1] -= c[j]
+            c[j + 1] *= tz
+            c[j] += c[j + 1]
+        for j in (0, 4):  # lerp along y
+            c[j + 2] -= c[j]
+            c[j + 2] *= ty
+            c[j] += c[j + 2]
+        c[4] -= c[0]  # lerp along x
+        c[4] *= tx
+        np.add(c[0], c[4], out=out)
+        if outside_sq is not None:
+            outside_m = np.sqrt(outside_sq) * spec.resolution_m
+            out += np.where(out > 0.0, outside_m, 0.0)
 
     def envelope_min_distance(self, centres_m: np.ndarray, radii_m: np.ndarray) -> np.ndarray:
         """Clearance of each sphere set: ``min_s (sdf(centre_s) - radius_s)``, metres.
@@ -192,10 +227,11 @@ class SignedDistanceField:
     # ------------------------------------------------------------------ torch
 
     def _torch_corners(self, dtype: torch.dtype, device: torch.device) -> torch.Tensor:
+        """Corner table (8, nx * ny * nz) as a tensor, cached per dtype and device."""
         key = ("torch", dtype, device)
         corners = self._cache.get(key)
         if corners is None:
-            corners = torch.as_tensor(self._numpy_corners(), dtype=dtype, device=device)
+            corners = torch.from_numpy(self._numpy_corners()).to(dtype=dtype, device=device)
             self._cache[key] = corners
         return corners
 
@@ -203,8 +239,9 @@ class SignedDistanceField:
         """Torch twin of ``interpolate``, differentiable w.r.t. the points.
 
         The gradient is that of the trilinear field (piecewise, continuous in value), zero along
-        clamped axes inside a border half-cell, and includes the distance-to-grid term outside
-        the grid. The field is cached as a tensor per dtype and device.
+        an axis where the point is clamped (outside the border cell centres), plus the gradient of
+        the distance-to-grid term outside the grid. The field is cached as a tensor per dtype and
+        device.
 
         Args:
             points_m: Query points, metres, floating tensor of shape (..., 3), finite.
@@ -223,27 +260,30 @@ class SignedDistanceField:
         spec = self.spec
         lead = points_m.shape[:-1]
         pts = points_m.reshape(-1, 3)
-        dtype, device = pts.dtype, pts.device
-        origin = torch.as_tensor(spec.origin_m, dtype=dtype, device=device)
-        top = torch.as_tensor(spec.max_corner_m, dtype=dtype, device=device)
-        n_max = torch.as_tensor(spec.shape_array - 1, dtype=dtype, device=device)
-        idx = (pts - origin) * (1.0 / spec.resolution_m) - 0.5
-        idx = torch.minimum(torch.clamp(idx, min=0.0), n_max)
-        base = torch.minimum(idx.detach().floor(), n_max)
-        t = idx - base
-        base = base.to(torch.int64)
-        _, ny, nz = spec.shape
-        flat = (base[:, 0] * ny + base[:, 1]) * nz + base[:, 2]
-        c = self._torch_corners(dtype, device).index_select(0, flat)  # (N, 8)
-        tx, ty, tz = t[:, 0:1], t[:, 1:2], t[:, 2:3]
-        c = c[:, 0:4] + tx * (c[:, 4:8] - c[:, 0:4])
-        c = c[:, 0:2] + ty * (c[:, 2:4] - c[:, 0:2])
-        value = c[:, 0] + tz[:, 0] * (c[:, 1] - c[:, 0])
-        gap = torch.clamp(origin - pts, min=0.0) + torch.clamp(pts - top, min=0.0)
-        sq = (gap * gap).sum(dim=1)
+        corners = self._torch_corners(pts.dtype, pts.device)
+        inv_res = 1.0 / spec.resolution_m
+        flat = None
+        frac = []
+        outside_sq = None
+        for k, n in enumerate(spec.shape):
+            # Continuous index with cell centres at integers; the grid box is [-0.5, n - 0.5].
+            u = pts[:, k] * inv_res - (float(spec.origin_m[k]) * inv_res + 0.5)
+            gap = u - u.clamp(-0.5, n - 0.5)
+            outside_sq = gap * gap if outside_sq is None else outside_sq + gap * gap
+            u = u.clamp(0.0, n - 1)
+            base = u.detach().floor().clamp(max=n - 1)
+            frac.append(u - base)
+            base = base.to(torch.int64)
+            flat = base if flat is None else flat * n + base
+        tx, ty, tz = frac
+        c = [corners[j].index_select(0, flat) for j in range(8)]  # corner (dx, dy, dz) at dx*4 + dy*2 + dz
+        c = [c[j] + tz * (c[j + 1] - c[j]) for j in (0, 2, 4, 6)]
+        c = [c[j] + ty * (c[j + 1] - c[j]) for j in (0, 2)]
+        value = c[0] + tx * (c[1] - c[0])
         # sqrt has an infinite derivative at 0: take it only where the point is outside.
-        outside = torch.where(sq > 0.0, torch.sqrt(torch.where(sq > 0.0, sq, torch.ones_like(sq))), torch.zeros_like(sq))
-        value = torch.where(value > 0.0, value + outside, value)
+        is_out = outside_sq > 0.0
+        outside_m = torch.sqrt(torch.where(is_out, outside_sq, torch.ones_like(outside_sq))) * spec.resolution_m
+        value = torch.where(is_out & (value > 0.0), value + outside_m, value)
         return value.reshape(lead)
 
     def envelope_min_distance_torch(self, centres_m: torch.Tensor, radii_m: torch.Tensor) -> torch.Tensor:

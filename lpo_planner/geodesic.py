@@ -1,0 +1,124 @@
+"""Discrete geodesic edge check: walk from one configuration to another on the constraint manifold.
+
+Paper Algorithm 2 checks each edge of a candidate path lazily; REFERENCE section 5 gives the
+reference rule: interpolate and project every ``delta = 0.05`` rad; fail if a step grows beyond
+``lambda * delta`` (``lambda = 5``) or the path runs backwards. Here, from ``q_0 = q_a``:
+
+    q_{k+1} = project(q_k + delta (q_b - q_k) / ||q_b - q_k||)        while ||q_b - q_k|| > delta
+    q_{k+1} = q_b                                                     otherwise (last step)
+
+and the walk fails when a projection does not converge, when ``||q_{k+1} - q_k|| > lambda delta``
+(the projection jumped: the segment is not a short curve on the manifold), when
+``||q_b - q_{k+1}|| >= ||q_b - q_k||`` (it runs backwards), or when ``q_{k+1}`` is invalid (joint
+limits or collision). Every waypoint is checked exactly, ``q_a`` and ``q_b`` included.
+
+The projection is passed in as a callable, so this module knows nothing of the constraints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .collision import CollisionChecker
+
+GEODESIC_STEP_RAD = 0.05
+"""Reference interpolation step delta, radians (REFERENCE section 5)."""
+GEODESIC_MAX_STEP_RATIO = 5.0
+"""Reference lambda: a projected step longer than lambda * delta fails the edge."""
+
+Projection = Callable[[np.ndarray], tuple[np.ndarray, bool]]
+"""``project(q) -> (q_projected, converged)``, configurations of shape (nq,), radians."""
+
+
+@dataclass(frozen=True)
+class GeodesicResult:
+    """Outcome of a discrete geodesic check; truthy exactly when ``valid``.
+
+    Attributes:
+        valid: The whole edge from ``q_a`` to ``q_b`` is valid.
+        waypoints: The valid configurations visited, shape (k, nq), radians: from ``q_a`` to
+            ``q_b`` on success, up to the last valid one on failure (empty if ``q_a`` is invalid).
+        reason: ``"valid"`` or what failed, with the step index.
+    """
+
+    valid: bool
+    waypoints: np.ndarray
+    reason: str
+
+    def __bool__(self) -> bool:
+        return self.valid
+
+
+def motion_valid(
+    checker: CollisionChecker,
+    project: Projection,
+    q_a: np.ndarray,
+    q_b: np.ndarray,
+    delta_rad: float = GEODESIC_STEP_RAD,
+    lam: float = GEODESIC_MAX_STEP_RATIO,
+    max_steps: int | None = None,
+) -> GeodesicResult:
+    """Check the edge from ``q_a`` to ``q_b`` by a discrete geodesic (see the module docstring).
+
+    Args:
+        checker: Exact validity (limits + collisions).
+        project: Projection onto the manifold, ``project(q) -> (q_proj, converged)``. Pass
+            ``lambda q: (q, True)`` for an unconstrained straight-line check.
+        q_a: Start, on the manifold, shape (nq,), radians.
+        q_b: Goal, on the manifold, shape (nq,), radians; the last step lands on it exactly.
+        delta_rad: Step length delta, radians (reference 0.05: finer is safer and slower).
+        lam: Largest allowed step as a multiple of ``delta_rad`` (reference 5).
+        max_steps: Cap on projected steps (default ``10 * ||q_b - q_a|| / delta + 10``): the
+            distance must shrink every step but could shrink arbitrarily slowly.
+
+    Returns:
+        A ``GeodesicResult``. Raises ValueError on bad shapes, NaN or non-positive steps.
+    """
+    robot = checker.robot
+    q_a = robot.check_configuration(q_a, "q_a")
+    q_b = robot.check_configuration(q_b, "q_b")
+    if not (np.isfinite(delta_rad) and delta_rad > 0.0):
+        raise ValueError(f"delta_rad must be a positive number, got {delta_rad}")
+    if not (np.isfinite(lam) and lam >= 1.0):
+        raise ValueError(f"lam must be a number >= 1, got {lam}")
+    nq = robot.nq
+    if not checker.is_valid(q_a):
+        return GeodesicResult(False, np.empty((0, nq)), "start q_a is invalid")
+    dist = float(np.linalg.norm(q_b - q_a))
+    if max_steps is None:
+        max_steps = int(10.0 * dist / delta_rad) + 10
+    max_jump = lam * delta_rad
+    waypoints = [q_a]
+    q = q_a
+    for step in range(1, max_steps + 1):
+        if dist <= delta_rad:
+            if not checker.is_valid(q_b):
+                return GeodesicResult(False, np.array(waypoints), f"goal q_b is invalid (step {step})")
+            waypoints.append(q_b)
+            return GeodesicResult(True, np.array(waypoints), "valid")
+        target = q + (delta_rad / dist) * (q_b - q)
+        q_next, converged = project(target)
+        if not converged:
+            return GeodesicResult(False, np.array(waypoints), f"projection failed at step {step}")
+        q_next = np.asarray(q_next, dtype=float)
+        if q_next.shape != (nq,) or not np.all(np.isfinite(q_next)):
+            return GeodesicResult(False, np.array(waypoints), f"projection returned a bad configuration at step {step}")
+        jump = float(np.linalg.norm(q_next - q))
+        if jump > max_jump:
+            return GeodesicResult(
+                False, np.array(waypoints), f"step {step} grew to {jump:.3f} rad > lam * delta = {max_jump:.3f} rad"
+            )
+        dist_next = float(np.linalg.norm(q_b - q_next))
+        if dist_next >= dist:
+            return GeodesicResult(
+                False, np.array(waypoints), f"path runs backwards at step {step} ({dist_next:.4f} >= {dist:.4f} rad)"
+            )
+        if not checker.is_valid(q_next):
+            why = "in collision" if robot.within_limits(q_next) else "outside the joint limits"
+            return GeodesicResult(False, np.array(waypoints), f"configuration {why} at step {step}")
+        waypoints.append(q_next)
+        q, dist = q_next, dist_next
+    return GeodesicResult(False, np.array(waypoints), f"no arrival within {max_steps} steps")
