@@ -45,6 +45,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
+    package_data={package_name: ["problem_sets/*.npz"]},
     data_files=data_files,
     install_requires=["setuptools"],
     zip_safe=False,

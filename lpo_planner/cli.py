@@ -40,11 +40,31 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(seed=args.seed)
 
 
+def cmd_make_problems(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .problems import load_problem_set, write_problem_set
+    from .scenarios import load_scenario
+
+    for name in args.scenario:
+        scenario = load_scenario(name)
+        with tqdm(total=args.n, desc=name, unit="problem") as bar:
+            ps = write_problem_set(scenario, args.n, progress=lambda k, n: bar.update(1))
+        print(f"{name}: {len(ps)} problems, direct path collides in {ps.direct_path_collides.mean():.0%}, "
+              f"{int((ps.replaced >= 0).sum())} replaced seeds")
+        load_problem_set(name)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lpo-planner", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("bench-core", help="time the non-learned core (FK, constraints, projection, Coal, SDF)")
     p.set_defaults(func=cmd_bench_core)
+    p = sub.add_parser("make-problems", help="(re)write the committed benchmark problem sets")
+    p.add_argument("--scenario", nargs="+", default=["panda_orientation", "panda_dual", "panda_dual_orientation"])
+    p.add_argument("--n", type=int, default=100, help="problems per scenario (default 100)")
+    p.set_defaults(func=cmd_make_problems)
     p = sub.add_parser("demo", help="run the demonstration")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.set_defaults(func=cmd_demo)

@@ -148,12 +148,12 @@ def held_cylinder(
     length_m: float = HELD_CYLINDER_LENGTH_M,
     offset_m: float = 0.0,
 ) -> AttachedObject:
-    """The single arm's held cylinder: axis along the hand TCP's z (the approach direction),
-    centred ``offset_m`` along it from the TCP, touching the hand and its fingers.
+    """The single arm's held cylinder (a cup grasped from the side): axis along the hand TCP's
+    x, the axis ``OrientationConstraint`` keeps vertical, so the cup stays upright; centred
+    ``offset_m`` along the TCP's z (the approach direction), touching the hand and its fingers.
 
-    The reference code does not publish the grasp; with the default, the cylinder reaches 5 cm
-    beyond the TCP (4 cm past the fingertips) and 5 cm back between the fingers (2 mm clearance
-    to each), 1.3 cm into the hand.
+    The reference code does not publish the grasp; with the default, the cylinder sits between
+    the fingers (2 mm clearance to each) and reaches 5 cm above and below the TCP.
     """
     frame = robot.ee_frames[0]
     prefix = frame[: -len("panda_hand_tcp")]
@@ -161,7 +161,8 @@ def held_cylinder(
     return AttachedObject(
         name="held_cylinder",
         frame=frame,
-        placement=pin.SE3(np.eye(3), np.array([0.0, 0.0, offset_m])),
+        # Ry(pi/2) turns the cylinder's local z onto the TCP's x.
+        placement=pin.SE3(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]), np.array([0.0, 0.0, offset_m])),
         shape=CylinderShape(radius_m, length_m),
         touching_links=touching,
     )

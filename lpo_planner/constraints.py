@@ -326,3 +326,44 @@ def project(
         q = np.clip(q - step * dq, lower, upper)
     reason = "diverged" if not np.isfinite(norm) else "max_iterations"
     return ProjectionResult(q, False, max_iterations, norm, reason)
+
+
+class PointPositionConstraint(Constraint):
+    """A point fixed in a robot frame sits at a world target (3 rows): R p_local + t - target.
+
+    Used to place the hand (or the tray centre) when sampling start and goal configurations.
+    dh/dq = R (J_v - [p_local]x J_w) with the frame's body Jacobian (J_v; J_w).
+    """
+
+    dim = 3
+
+    def __init__(self, robot: RobotModel, frame: str, target_m, local_point_m=(0.0, 0.0, 0.0)) -> None:
+        super().__init__(robot)
+        self.frame_id = robot.model.getFrameId(frame)
+        self.target_m = np.asarray(target_m, dtype=float)
+        self.local_point_m = np.asarray(local_point_m, dtype=float)
+        self._skew = _skew(self.local_point_m)
+
+    def value_and_jacobian(self, q, c):
+        m, d = self.robot.model, self.robot.data
+        pin.computeJointJacobians(m, d, q)
+        pose = pin.updateFramePlacement(m, d, self.frame_id)
+        jac = pin.getFrameJacobian(m, d, self.frame_id, _LOCAL)
+        h = pose.rotation @ self.local_point_m + pose.translation - self.target_m
+        return h, pose.rotation @ (jac[:3] - self._skew @ jac[3:])
+
+
+class StackedConstraint(Constraint):
+    """Several constraints on the same robot and condition, rows stacked in order."""
+
+    def __init__(self, parts: list[Constraint]) -> None:
+        super().__init__(parts[0].robot)
+        self.parts = parts
+        self.dim = sum(p.dim for p in parts)
+        main = max(parts, key=lambda p: p.condition_dim)
+        self.condition_lower, self.condition_upper = main.condition_lower, main.condition_upper
+        self.default_condition = main.default_condition
+
+    def value_and_jacobian(self, q, c):
+        rows = [p.value_and_jacobian(q, c) for p in self.parts]
+        return np.concatenate([h for h, _ in rows]), np.vstack([j for _, j in rows])

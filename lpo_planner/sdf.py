@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 from scipy import ndimage
+from torch.autograd.function import once_differentiable
 
 from lpo_planner.geometry import GridSpec, as_points
 
@@ -238,10 +239,11 @@ class SignedDistanceField:
     def interpolate_torch(self, points_m: torch.Tensor) -> torch.Tensor:
         """Torch twin of ``interpolate``, differentiable w.r.t. the points.
 
-        The gradient is that of the trilinear field (piecewise, continuous in value), zero along
-        an axis where the point is clamped (outside the border cell centres), plus the gradient of
-        the distance-to-grid term outside the grid. The field is cached as a tensor per dtype and
-        device.
+        The gradient is the analytic gradient of the trilinear field (computed in the same pass
+        as the value, so backward is one multiply): zero along an axis where the point is
+        clamped (beyond the border cell centres), plus the unit vector away from the grid box
+        where the distance-to-grid term applies. First derivatives only
+        (``once_differentiable``). The field is cached as a tensor per dtype and device.
 
         Args:
             points_m: Query points, metres, floating tensor of shape (..., 3), finite.
@@ -257,34 +259,63 @@ class SignedDistanceField:
             raise ValueError(f"interpolate_torch points_m must have shape (..., 3), got {tuple(points_m.shape)}")
         if not bool(torch.isfinite(points_m).all()):
             raise ValueError("interpolate_torch points_m must be finite (found NaN or inf)")
-        spec = self.spec
-        lead = points_m.shape[:-1]
         pts = points_m.reshape(-1, 3)
+        if torch.is_grad_enabled() and pts.requires_grad:
+            value = _TrilinearLookup.apply(pts, self)
+        else:
+            value, _ = self._torch_lookup(pts.detach(), with_grad=False)
+        return value.reshape(points_m.shape[:-1])
+
+    def _torch_lookup(self, pts: torch.Tensor, with_grad: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Value (N,) and, if asked, gradient (N, 3) of the field at validated points (N, 3).
+
+        Trilinear interpolation as 7 lerps of the 8 corner values ``c[dx*4 + dy*2 + dz]``: 4
+        along z, 2 along y, 1 along x. The partial derivatives reuse the differences the lerps
+        compute: d/dtx is the last difference, d/dty the x-lerp of the y differences, d/dtz the
+        bilinear (x, y) lerp of the z differences; d/dp = d/dt / resolution.
+        """
+        spec = self.spec
         corners = self._torch_corners(pts.dtype, pts.device)
         inv_res = 1.0 / spec.resolution_m
+        # Continuous indices with cell centres at integers; the grid box is [-0.5, n - 0.5].
+        u_raw = [pts[:, k] * inv_res - (float(spec.origin_m[k]) * inv_res + 0.5) for k in range(3)]
+        extremes = torch.stack([torch.stack([u.amin(), u.amax()]) for u in u_raw])  # (3, 2)
+        limits = torch.tensor([[-0.5, n - 0.5] for n in spec.shape], dtype=pts.dtype, device=pts.device)
+        any_outside = bool(((extremes[:, 0] < limits[:, 0]) | (extremes[:, 1] > limits[:, 1])).any())
         flat = None
         frac = []
-        outside_sq = None
+        masks = []
         for k, n in enumerate(spec.shape):
-            # Continuous index with cell centres at integers; the grid box is [-0.5, n - 0.5].
-            u = pts[:, k] * inv_res - (float(spec.origin_m[k]) * inv_res + 0.5)
-            gap = u - u.clamp(-0.5, n - 0.5)
-            outside_sq = gap * gap if outside_sq is None else outside_sq + gap * gap
-            u = u.clamp(0.0, n - 1)
-            base = u.detach().floor().clamp(max=n - 1)
+            u = u_raw[k].clamp(0.0, n - 1)
+            if with_grad:
+                masks.append((u_raw[k] >= 0.0) & (u_raw[k] <= n - 1))
+            base = u.to(torch.int64)  # u >= 0: truncation is floor
             frac.append(u - base)
-            base = base.to(torch.int64)
             flat = base if flat is None else flat * n + base
         tx, ty, tz = frac
-        c = [corners[j].index_select(0, flat) for j in range(8)]  # corner (dx, dy, dz) at dx*4 + dy*2 + dz
-        c = [c[j] + tz * (c[j + 1] - c[j]) for j in (0, 2, 4, 6)]
-        c = [c[j] + ty * (c[j + 1] - c[j]) for j in (0, 2)]
-        value = c[0] + tx * (c[1] - c[0])
-        # sqrt has an infinite derivative at 0: take it only where the point is outside.
-        is_out = outside_sq > 0.0
-        outside_m = torch.sqrt(torch.where(is_out, outside_sq, torch.ones_like(outside_sq))) * spec.resolution_m
-        value = torch.where(is_out & (value > 0.0), value + outside_m, value)
-        return value.reshape(lead)
+        c = [corners[j].index_select(0, flat) for j in range(8)]
+        dz = [c[j + 1] - c[j] for j in (0, 2, 4, 6)]  # z differences at (dx, dy) = 00, 01, 10, 11
+        e = [c[j] + tz * d for j, d in zip((0, 2, 4, 6), dz)]
+        dy0, dy1 = e[1] - e[0], e[3] - e[2]
+        f0, f1 = e[0] + ty * dy0, e[2] + ty * dy1
+        dx = f1 - f0
+        value = f0 + tx * dx
+        grad = None
+        if with_grad:
+            gy = dy0 + tx * (dy1 - dy0)
+            h0 = dz[0] + ty * (dz[1] - dz[0])
+            h1 = dz[2] + ty * (dz[3] - dz[2])
+            gz = h0 + tx * (h1 - h0)
+            grad = torch.stack([dx * masks[0], gy * masks[1], gz * masks[2]], dim=1) * inv_res
+        if any_outside:
+            gap = torch.stack([u - u.clamp(-0.5, n - 0.5) for u, n in zip(u_raw, spec.shape)], dim=1)  # (N, 3)
+            gap_norm = torch.linalg.vector_norm(gap, dim=1)  # index units
+            grows = (value > 0.0) & (gap_norm > 0.0)
+            value = value + torch.where(grows, gap_norm * spec.resolution_m, 0.0)
+            if with_grad:
+                unit = gap / torch.where(grows, gap_norm, 1.0)[:, None]
+                grad = grad + unit * grows[:, None]
+        return value, grad
 
     def envelope_min_distance_torch(self, centres_m: torch.Tensor, radii_m: torch.Tensor) -> torch.Tensor:
         """Torch twin of ``envelope_min_distance``, differentiable w.r.t. centres (and radii).
@@ -315,3 +346,19 @@ def _check_envelope_shapes(centres_shape: tuple[int, ...], radii_shape: tuple[in
     b, s, _ = centres_shape
     if radii_shape not in ((s,), (b, s)):
         raise ValueError(f"envelope radii_m must have shape ({s},) or ({b}, {s}), got {radii_shape}")
+
+
+class _TrilinearLookup(torch.autograd.Function):
+    """``SignedDistanceField`` lookup with its analytic gradient, saved in the forward pass."""
+
+    @staticmethod
+    def forward(ctx, pts: torch.Tensor, field: SignedDistanceField) -> torch.Tensor:
+        value, grad = field._torch_lookup(pts.detach(), with_grad=True)
+        ctx.save_for_backward(grad)
+        return value
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx, grad_value: torch.Tensor) -> tuple[torch.Tensor, None]:
+        (grad,) = ctx.saved_tensors
+        return grad_value[:, None] * grad, None

@@ -150,7 +150,7 @@ def test_dual_arm_hands_brought_together_collide(dual_panda, dual):
 def test_box_touching_only_the_held_cylinder(panda):
     q = ready_configuration(panda)
     tcp = panda.frame_pose(q, panda.ee_frames[0])
-    tip = tcp.translation + tcp.rotation[:, 2] * 0.045  # the cylinder reaches 0.05 m past the TCP
+    tip = tcp.translation + tcp.rotation[:, 0] * 0.045  # the cylinder reaches 0.05 m along the TCP's x
     box = Box(tip, (0.03, 0.03, 0.02))
     assert CollisionChecker(panda, boxes=[box]).is_valid(q)  # the hand and fingers clear it
     with_cylinder = CollisionChecker(panda, [held_cylinder(panda)], [box])

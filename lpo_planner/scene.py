@@ -1,0 +1,177 @@
+"""Scenes (obstacles, occupancy grid, SDF) and planning problems, each from one integer seed.
+
+Obstacle randomisation (ours; the reference never published its own), designed so that the
+direct path between start and goal collides while detours exist:
+
+* ``panda_orientation``: the hand holds an upright cup (held cylinder). The start puts the hand
+  under the shelf board, the goal above it, so the board lies between them; three random boxes
+  (edges 5-20 cm) clutter the space in front of the robot.
+* ``panda_dual`` / ``panda_dual_orientation``: the level tray starts above one table (centre in
+  [0.4, 0.6] x [0.45, 0.65] x [0.65, 0.75] m) and ends above the other (y mirrored). One box is
+  centred on the tray's position halfway along the obstacle-free direct geodesic, two more lie
+  at random between the tables (edges 5-20 cm).
+
+Boxes that would touch the start or goal configuration are redrawn. The same seed always gives
+the same scene and problem (numpy Generator seeded with (scenario index, seed)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .collision import CollisionChecker
+from .constraints import PointPositionConstraint, StackedConstraint, ClosedChainLevelConstraint, project, tray_placement
+from .geodesic import motion_valid
+from .geometry import Box
+from .grid import voxelize_boxes
+from .scenarios import SCENARIO_NAMES, Scenario
+from .sdf import SignedDistanceField
+
+BOX_EDGE_RANGE_M = (0.05, 0.2)
+"""Edge lengths of random boxes, metres."""
+N_RANDOM_BOXES = 3
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """Random obstacles plus the scenario's fixed objects, voxelised, with the SDF.
+
+    Attributes:
+        scenario: scenario name.
+        seed: the seed it was drawn from.
+        boxes: the random obstacles (the fixed ones are ``Scenario.fixed_boxes``).
+        occupancy: bool (32, 32, 32) over the scenario grid; fixed + random boxes.
+        sdf: signed distance field of ``occupancy``, metres.
+    """
+
+    scenario: str
+    seed: int
+    boxes: tuple[Box, ...]
+    occupancy: np.ndarray
+    sdf: SignedDistanceField
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A planning problem: scene, condition, start and goal on the manifold, collision-free.
+
+    Attributes:
+        scene: the scene.
+        condition: c, shape (l,).
+        start, goal: configurations, shape (nq,), radians.
+        direct_path_collides: the direct discrete geodesic from start to goal is invalid.
+        direct_path_reason: why (or "valid").
+    """
+
+    scene: Scene
+    condition: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+    direct_path_collides: bool
+    direct_path_reason: str
+
+
+def scene_rng(scenario: str, seed: int) -> np.random.Generator:
+    """The random generator of one seed of one scenario."""
+    return np.random.default_rng([SCENARIO_NAMES.index(scenario), int(seed)])
+
+
+def build_scene(scenario: Scenario, seed: int, boxes) -> Scene:
+    """Voxelise fixed + random boxes over the scenario grid and compute the SDF."""
+    boxes = tuple(boxes)
+    occupancy = voxelize_boxes(list(scenario.fixed_boxes) + list(boxes), scenario.grid)
+    return Scene(scenario.name, int(seed), boxes, occupancy, SignedDistanceField.from_occupancy(occupancy, scenario.grid))
+
+
+def _random_box(rng: np.random.Generator, lo, hi) -> Box:
+    return Box(center_m=rng.uniform(lo, hi), size_m=rng.uniform(*BOX_EDGE_RANGE_M, 3))
+
+
+def _endpoint_regions(scenario: Scenario) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """(lo, hi) of the start and goal regions of the held point (hand TCP or tray centre)."""
+    if scenario.dual_arm:
+        start = (np.array([0.4, 0.45, 0.65]), np.array([0.6, 0.65, 0.75]))
+        goal = (start[0] * [1, -1, 1], start[1] * [1, -1, 1])
+        return start, (np.minimum(*goal), np.maximum(*goal))
+    return (np.array([0.5, -0.2, 0.2]), np.array([0.62, 0.2, 0.3])), (np.array([0.45, -0.2, 0.6]), np.array([0.6, 0.2, 0.8]))
+
+
+def _clutter_region(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    if scenario.dual_arm:
+        return np.array([0.3, -0.25, 0.65]), np.array([0.8, 0.25, 1.1])
+    return np.array([0.2, -0.6, 0.1]), np.array([0.8, 0.6, 1.0])
+
+
+def sample_endpoint(
+    scenario: Scenario, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, checker: CollisionChecker,
+    rng: np.random.Generator, tries: int = 200,
+) -> np.ndarray | None:
+    """A collision-free configuration on the manifold whose held point lies in [lo, hi].
+
+    The held point is the hand TCP (single arm) or the tray centre (dual arm, with the tray
+    level in both dual-arm scenarios). Returns None when ``tries`` random starts all fail.
+    """
+    robot = scenario.robot
+    for _ in range(tries):
+        target = rng.uniform(lo, hi)
+        if scenario.dual_arm:
+            point = PointPositionConstraint(robot, robot.ee_frames[0], target, tray_placement(c).translation)
+            con = StackedConstraint([ClosedChainLevelConstraint(robot), point])
+        else:
+            con = StackedConstraint([scenario.constraint, PointPositionConstraint(robot, robot.ee_frames[0], target)])
+        res = project(con, robot.random_configurations(rng, 1)[0], c, validate=False)
+        if res.converged and checker.is_valid(res.q):
+            return res.q
+    return None
+
+
+def _geodesic(scenario: Scenario, checker: CollisionChecker, c, a, b):
+    def proj(q):
+        r = project(scenario.constraint, q, c, validate=False)
+        return r.q, r.converged
+
+    return motion_valid(checker, proj, a, b)
+
+
+def make_problem(scenario: Scenario, seed: int, max_attempts: int = 20) -> Problem:
+    """Draw one problem (and its scene) from ``seed``; deterministic.
+
+    Raises:
+        RuntimeError: if no valid start/goal pair is found in ``max_attempts`` attempts.
+    """
+    rng = scene_rng(scenario.name, seed)
+    (s_lo, s_hi), (g_lo, g_hi) = _endpoint_regions(scenario)
+    for _ in range(max_attempts):
+        c = (rng.uniform(scenario.constraint.condition_lower, scenario.constraint.condition_upper)
+             if scenario.condition_dim else scenario.constraint.default_condition.copy())
+        free = scenario.collision_checker(c)
+        start = sample_endpoint(scenario, c, s_lo, s_hi, free, rng)
+        goal = sample_endpoint(scenario, c, g_lo, g_hi, free, rng) if start is not None else None
+        if start is None or goal is None:
+            continue
+        boxes: list[Box] = []
+        c_lo, c_hi = _clutter_region(scenario)
+        if scenario.dual_arm:
+            # one box where the tray is halfway along the obstacle-free direct geodesic
+            walk = _geodesic(scenario, free, c, start, goal)
+            mid = walk.waypoints[len(walk.waypoints) // 2]
+            pose = scenario.robot.frame_pose(mid, scenario.robot.ee_frames[0]) * tray_placement(c)
+            centre_lo = pose.translation - 0.05
+            centre_hi = pose.translation + 0.05
+        for i in range(N_RANDOM_BOXES):
+            for _ in range(50):
+                if scenario.dual_arm and i == 0:
+                    box = _random_box(rng, centre_lo, centre_hi)
+                else:
+                    box = _random_box(rng, c_lo, c_hi)
+                probe = scenario.collision_checker(c, [box])
+                if probe.is_valid(start) and probe.is_valid(goal):
+                    boxes.append(box)
+                    break
+        scene = build_scene(scenario, seed, boxes)
+        checker = scenario.collision_checker(c, boxes)
+        direct = _geodesic(scenario, checker, c, start, goal)
+        return Problem(scene, c, start, goal, not direct.valid, direct.reason)
+    raise RuntimeError(f"{scenario.name} seed {seed}: no valid start/goal pair in {max_attempts} attempts")

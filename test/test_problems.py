@@ -1,0 +1,84 @@
+"""The committed benchmark problems and the scene/problem generator behind them."""
+
+import numpy as np
+import pytest
+
+from lpo_planner.problems import BENCHMARK_SEED_BASE, load_problem, load_problem_set, problem_set_path
+from lpo_planner.scenarios import SCENARIO_NAMES, load_scenario
+from lpo_planner.scene import make_problem
+
+
+@pytest.fixture(scope="module", params=SCENARIO_NAMES)
+def scenario(request):
+    return load_scenario(request.param)
+
+
+def test_problem_set_is_small_and_complete(scenario):
+    path = problem_set_path(scenario.name)
+    assert path.stat().st_size < 200_000
+    ps = load_problem_set(scenario.name)
+    assert len(ps) == 100
+    assert np.all(ps.seeds >= BENCHMARK_SEED_BASE)  # training scenes use seeds below this
+    assert len(set(ps.seeds.tolist())) == 100
+
+
+def test_every_committed_problem_is_on_the_manifold_and_collision_free(scenario):
+    ps = load_problem_set(scenario.name)
+    con = scenario.constraint
+    for k in range(len(ps)):
+        c = ps.conditions[k]
+        con.check_condition(c)
+        checker = scenario.collision_checker(c, [b for b in load_problem(scenario, k, ps).scene.boxes])
+        for q in (ps.starts[k], ps.goals[k]):
+            assert np.linalg.norm(con.value(q, c)) <= 1e-4
+            assert scenario.robot.within_limits(q)
+            assert checker.is_valid(q), f"problem {k}: {checker.colliding_pairs(q)}"
+
+
+def test_most_direct_paths_collide(scenario):
+    ps = load_problem_set(scenario.name)
+    rate = ps.direct_path_collides.mean()
+    print(f"{scenario.name}: direct geodesic invalid in {rate:.0%} of the problems")
+    assert rate >= 0.8
+
+
+def test_dual_arm_tray_moves_between_tables(scenario):
+    if not scenario.dual_arm:
+        pytest.skip("single arm")
+    from lpo_planner.constraints import tray_placement
+
+    ps = load_problem_set(scenario.name)
+    for k in range(0, len(ps), 10):
+        c = ps.conditions[k]
+        for q, sign in ((ps.starts[k], 1), (ps.goals[k], -1)):
+            tray = scenario.robot.frame_pose(q, scenario.robot.ee_frames[0]) * tray_placement(c)
+            assert sign * tray.translation[1] > 0.44
+            assert 0.64 < tray.translation[2] < 0.76
+            assert tray.rotation[2, 2] > 1 - 1e-4  # level
+
+
+def test_recomputed_direct_path_matches_the_stored_flag(scenario):
+    # a stored problem regenerates bit for bit from its seed
+    ps = load_problem_set(scenario.name)
+    for k in (0, 1):
+        if ps.replaced[k] >= 0:
+            continue
+        p = make_problem(scenario, int(ps.seeds[k]))
+        assert np.array_equal(p.start, ps.starts[k]) and np.array_equal(p.goal, ps.goals[k])
+        assert p.direct_path_collides == ps.direct_path_collides[k]
+
+
+def test_scene_determinism(scenario):
+    a, b, other = make_problem(scenario, 3), make_problem(scenario, 3), make_problem(scenario, 4)
+    assert np.array_equal(a.scene.occupancy, b.scene.occupancy)
+    assert a.scene.sdf.values_m.tobytes() == b.scene.sdf.values_m.tobytes()
+    assert np.array_equal(a.start, b.start)
+    assert not np.array_equal(a.scene.occupancy, other.scene.occupancy)
+
+
+def test_bad_problem_requests():
+    with pytest.raises(ValueError, match="unknown scenario"):
+        problem_set_path("panda_triple")
+    scenario = load_scenario("panda_orientation")
+    with pytest.raises(ValueError, match="out of range"):
+        load_problem(scenario, 100)
