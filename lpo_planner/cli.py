@@ -3,11 +3,14 @@
 Subcommands:
     bench-core   print the median time per call of the non-learned core on this machine
     demo         the strongest end-to-end demonstration the code has so far
+    generate     write a scenario's data set (manifold set, scenes, distance-label inputs)
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 
 
@@ -56,6 +59,67 @@ def cmd_make_problems(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_generate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .data.generate import GenerateConfig, generate
+
+    config = GenerateConfig(
+        scenario=args.scenario, out_dir=Path(args.out), size=args.size, scenes=args.scenes,
+        test_scenes=args.test_scenes, seed=args.seed, workers=args.workers,
+        labels_per_class=args.labels_per_class, progress=not args.no_progress,
+    )
+    try:
+        result = generate(config)
+    except KeyboardInterrupt:
+        print("lpo-planner: interrupted; the files written so far are complete, rerun to resume", file=sys.stderr)
+        return 130
+    t = result.timings_s
+    print(f"{result.out_dir}: manifold {'written' if result.manifold_written else 'kept'} ({t['manifold']:.1f} s), "
+          f"{result.scenes_written} scenes written, {result.scenes_skipped} kept ({t['scenes']:.1f} s); "
+          f"total {t['total']:.1f} s")
+    if result.short_scenes:
+        print(f"{len(result.short_scenes)} scenes hold fewer labels than asked for (see metadata.json)")
+    for line in result.failed_scenes:
+        print(f"lpo-planner: failed: {line}", file=sys.stderr)
+    return 0 if result.success else 1
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .scenarios import load_scenario
+    from .training.pipeline import NETWORKS, TrainConfig, train_scenario
+
+    scenario = load_scenario(args.scenario)
+    data = Path(args.data) / args.scenario if (Path(args.data) / args.scenario).is_dir() else Path(args.data)
+    if not (data / "manifold.npz").is_file():
+        raise FileNotFoundError(f"{data}: no manifold.npz (run: lpo-planner generate --scenario {args.scenario} --out DIR)")
+    cfg = TrainConfig(workers=args.workers, device=args.device)
+    cfg.cvae.seed = cfg.validity.seed = cfg.distance.seed = args.seed
+    if args.quick:  # a small run: checks the pipeline end to end in minutes
+        cfg.cvae.steps, cfg.cvae.warmup_steps, cfg.cvae.val_every = 2000, 500, 250
+        cfg.validity.steps = cfg.distance.steps = 300
+        cfg.validity.val_every = cfg.distance.val_every = 100
+    only = tuple(args.only) if args.only else NETWORKS
+    card = train_scenario(scenario, data, Path(args.out), only, cfg)
+    print(json.dumps({k: v.get("held_out") for k, v in card["networks"].items()}, indent=2, default=float))
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .scenarios import load_scenario
+    from .training.pipeline import evaluate_shipped
+
+    scenario = load_scenario(args.scenario)
+    metrics = evaluate_shipped(scenario, Path(args.models) / args.scenario, Path(args.data) if args.data else None,
+                               n_scenes=args.scenes, seed=args.seed)
+    print(json.dumps(metrics, indent=2, default=float))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lpo-planner", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -65,9 +129,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", nargs="+", default=["panda_orientation", "panda_dual", "panda_dual_orientation"])
     p.add_argument("--n", type=int, default=100, help="problems per scenario (default 100)")
     p.set_defaults(func=cmd_make_problems)
+    p = sub.add_parser("train", help="train a scenario's networks from a generated data set")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--data", required=True, help="data folder (the --out of generate, or its scenario subfolder)")
+    p.add_argument("--out", required=True, help="model folder, e.g. models/panda_orientation")
+    p.add_argument("--only", nargs="+", choices=["cvae", "validity", "distance"], help="train only these")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=2, help="processes for validity labels")
+    p.add_argument("--device", default="auto", help="auto (CUDA when available), cpu or cuda")
+    p.add_argument("--quick", action="store_true", help="short schedules, to check the pipeline")
+    p.set_defaults(func=cmd_train)
+    p = sub.add_parser("evaluate", help="score the shipped models on held-out test scenes")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--models", default="models", help="models root (default models/)")
+    p.add_argument("--data", help="a generated data folder with test scenes (default: generate a fresh set)")
+    p.add_argument("--scenes", type=int, default=100, help="test scenes to score (default 100)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_evaluate)
     p = sub.add_parser("demo", help="run the demonstration")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("generate", help="write a scenario's data set into OUT/SCENARIO/ (resumes what exists)")
+    p.add_argument("--scenario", required=True, help="panda_orientation, panda_dual or panda_dual_orientation")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--size", type=int, default=10_000, help="manifold configurations (default 10000)")
+    p.add_argument("--scenes", type=int, default=500, help="training scenes (default 500)")
+    p.add_argument("--test-scenes", type=int, default=100, help="test scenes = benchmark problems (default 100)")
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    p.add_argument("--labels-per-class", type=int, default=100,
+                   help="colliding and free distance labels per scene (default 100 each)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_generate)
     return parser
 
 

@@ -12,9 +12,13 @@ Conventions:
 - Built from occupancy with Euclidean distance transforms (``from_occupancy``), the value
   approximates the distance to the boundary of the occupied cells' union: a free cell holds
   (distance from its centre to the nearest occupied cell centre) - res/2, an occupied cell holds
-  -((distance to the nearest free cell centre) - res/2). Both are exact for a face-on neighbour
-  (the boundary is half a cell from each centre); diagonally they overestimate the magnitude by
-  at most about 0.37 cell.
+  -((distance to the nearest free cell centre) - res/2). Both are exact along a cell axis (the
+  boundary is half a cell from each centre); in diagonal directions they overestimate the
+  magnitude by at most (sqrt(3) - 1) / 2 = 0.37 cell.
+- Against the real obstacles the field is conservative: overlap voxelisation (``grid.py``) grows
+  each box by up to one cell per face, so the SDF of a box scene is about half a cell low on
+  average, at most one cell low where a face is nearest (sqrt(3) cells near corners), and
+  trilinear interpolation cuts up to half a cell off the ridge halfway between two obstacles.
 - Between cell centres the field is trilinear. Points outside the grid are clamped to the border
   cells, and where that border value is positive the point's distance to the grid box is added:
   outside the map counts as free space, so the field keeps growing away from it.
@@ -33,6 +37,8 @@ from lpo_planner.geometry import GridSpec, as_points
 
 _NUMPY_CHUNK = 32768
 """Points per pass in the numpy lookup (measured fastest on a 2-core machine, 2 MB L2)."""
+_TORCH_CPU_CHUNK = 32768
+"""Points per pass in the torch lookup on the CPU (other devices take all points at once)."""
 
 
 def _grid_diagonal_m(spec: GridSpec) -> float:
@@ -72,7 +78,10 @@ class SignedDistanceField:
 
     values_m: np.ndarray
     spec: GridSpec
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _cache: dict[object, np.ndarray | torch.Tensor] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    """Lookup tables built on first use: the numpy corner table and its tensors per dtype/device."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.spec, GridSpec):
@@ -176,8 +185,7 @@ class SignedDistanceField:
                 gap *= gap
                 outside_sq = gap if outside_sq is None else outside_sq + gap
             np.clip(u, 0.0, n - 1, out=u)
-            base = u.astype(np.int64)  # u >= 0: truncation is floor
-            np.minimum(base, n - 1, out=base)
+            base = u.astype(np.int64)  # 0 <= u <= n - 1: truncation is floor, base <= n - 1
             u -= base
             frac.append(u)
             if flat is None:
@@ -243,7 +251,8 @@ class SignedDistanceField:
         as the value, so backward is one multiply): zero along an axis where the point is
         clamped (beyond the border cell centres), plus the unit vector away from the grid box
         where the distance-to-grid term applies. First derivatives only
-        (``once_differentiable``). The field is cached as a tensor per dtype and device.
+        (``once_differentiable``). The field is cached as a tensor per dtype and device. On a
+        GPU the finiteness / outside-the-grid check costs one host synchronisation per call.
 
         Args:
             points_m: Query points, metres, floating tensor of shape (..., 3), finite.
@@ -257,9 +266,9 @@ class SignedDistanceField:
             raise ValueError(f"interpolate_torch needs floating points, got dtype {points_m.dtype}")
         if points_m.ndim == 0 or points_m.shape[-1] != 3:
             raise ValueError(f"interpolate_torch points_m must have shape (..., 3), got {tuple(points_m.shape)}")
-        if not bool(torch.isfinite(points_m).all()):
-            raise ValueError("interpolate_torch points_m must be finite (found NaN or inf)")
         pts = points_m.reshape(-1, 3)
+        if pts.shape[0] == 0:
+            return points_m.new_zeros(points_m.shape[:-1])
         if torch.is_grad_enabled() and pts.requires_grad:
             value = _TrilinearLookup.apply(pts, self)
         else:
@@ -267,7 +276,22 @@ class SignedDistanceField:
         return value.reshape(points_m.shape[:-1])
 
     def _torch_lookup(self, pts: torch.Tensor, with_grad: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Value (N,) and, if asked, gradient (N, 3) of the field at validated points (N, 3).
+        """Value (N,) and, if asked, gradient (N, 3) of the field at points (N, 3), N >= 1.
+
+        On the CPU the points go in chunks (as in numpy: temporaries stay in cache, 2x faster);
+        on other devices in one pass. Raises ValueError on non-finite points.
+        """
+        n_points = pts.shape[0]
+        value = torch.empty(n_points, dtype=pts.dtype, device=pts.device)
+        grad = torch.empty((n_points, 3), dtype=pts.dtype, device=pts.device) if with_grad else None
+        step = _TORCH_CPU_CHUNK if pts.device.type == "cpu" else n_points
+        for start in range(0, n_points, step):
+            stop = start + step
+            self._torch_lookup_chunk(pts[start:stop], value[start:stop], None if grad is None else grad[start:stop])
+        return value, grad
+
+    def _torch_lookup_chunk(self, pts: torch.Tensor, value: torch.Tensor, grad: torch.Tensor | None) -> None:
+        """Write the field (M,) and, if ``grad`` is given, its gradient (M, 3) at points (M, 3).
 
         Trilinear interpolation as 7 lerps of the 8 corner values ``c[dx*4 + dy*2 + dz]``: 4
         along z, 2 along y, 1 along x. The partial derivatives reuse the differences the lerps
@@ -279,43 +303,44 @@ class SignedDistanceField:
         inv_res = 1.0 / spec.resolution_m
         # Continuous indices with cell centres at integers; the grid box is [-0.5, n - 0.5].
         u_raw = [pts[:, k] * inv_res - (float(spec.origin_m[k]) * inv_res + 0.5) for k in range(3)]
-        extremes = torch.stack([torch.stack([u.amin(), u.amax()]) for u in u_raw])  # (3, 2)
-        limits = torch.tensor([[-0.5, n - 0.5] for n in spec.shape], dtype=pts.dtype, device=pts.device)
-        any_outside = bool(((extremes[:, 0] < limits[:, 0]) | (extremes[:, 1] > limits[:, 1])).any())
+        # One host sync for both checks; amin/amax propagate NaN.
+        extremes = torch.stack([torch.stack([u.amin(), u.amax()]) for u in u_raw]).tolist()  # (3, 2)
+        if not np.all(np.isfinite(extremes)):
+            raise ValueError("interpolate_torch points_m must be finite (found NaN or inf)")
+        any_outside = any(lo < -0.5 or hi > n - 0.5 for (lo, hi), n in zip(extremes, spec.shape))
         flat = None
         frac = []
-        masks = []
         for k, n in enumerate(spec.shape):
             u = u_raw[k].clamp(0.0, n - 1)
-            if with_grad:
-                masks.append((u_raw[k] >= 0.0) & (u_raw[k] <= n - 1))
-            base = u.to(torch.int64)  # u >= 0: truncation is floor
-            frac.append(u - base)
-            flat = base if flat is None else flat * n + base
+            base = u.to(torch.int64)  # 0 <= u <= n - 1: truncation is floor
+            frac.append(u.sub_(base))
+            flat = base if flat is None else flat.mul_(n).add_(base)
         tx, ty, tz = frac
         c = [corners[j].index_select(0, flat) for j in range(8)]
         dz = [c[j + 1] - c[j] for j in (0, 2, 4, 6)]  # z differences at (dx, dy) = 00, 01, 10, 11
-        e = [c[j] + tz * d for j, d in zip((0, 2, 4, 6), dz)]
+        e = [torch.addcmul(c[j], tz, d) for j, d in zip((0, 2, 4, 6), dz)]
         dy0, dy1 = e[1] - e[0], e[3] - e[2]
-        f0, f1 = e[0] + ty * dy0, e[2] + ty * dy1
-        dx = f1 - f0
-        value = f0 + tx * dx
-        grad = None
-        if with_grad:
-            gy = dy0 + tx * (dy1 - dy0)
-            h0 = dz[0] + ty * (dz[1] - dz[0])
-            h1 = dz[2] + ty * (dz[3] - dz[2])
-            gz = h0 + tx * (h1 - h0)
-            grad = torch.stack([dx * masks[0], gy * masks[1], gz * masks[2]], dim=1) * inv_res
+        f0, f1 = torch.addcmul(e[0], ty, dy0), torch.addcmul(e[2], ty, dy1)
+        gx = f1 - f0
+        torch.addcmul(f0, tx, gx, out=value)
+        if grad is not None:
+            gy = torch.addcmul(dy0, tx, dy1 - dy0)
+            h0 = torch.addcmul(dz[0], ty, dz[1] - dz[0])
+            h1 = torch.addcmul(dz[2], ty, dz[3] - dz[2])
+            gz = torch.addcmul(h0, tx, h1 - h0)
+            for k, g in enumerate((gx, gy, gz)):  # zero where clamped (beyond the border centres)
+                inside = (u_raw[k] >= 0.0) & (u_raw[k] <= spec.shape[k] - 1)
+                torch.mul(g, inside, out=grad[:, k])
+            grad.mul_(inv_res)
         if any_outside:
-            gap = torch.stack([u - u.clamp(-0.5, n - 0.5) for u, n in zip(u_raw, spec.shape)], dim=1)  # (N, 3)
-            gap_norm = torch.linalg.vector_norm(gap, dim=1)  # index units
-            grows = (value > 0.0) & (gap_norm > 0.0)
-            value = value + torch.where(grows, gap_norm * spec.resolution_m, 0.0)
-            if with_grad:
-                unit = gap / torch.where(grows, gap_norm, 1.0)[:, None]
-                grad = grad + unit * grows[:, None]
-        return value, grad
+            gaps = [u - u.clamp(-0.5, n - 0.5) for u, n in zip(u_raw, spec.shape)]  # index units
+            norm = torch.sqrt(gaps[0] * gaps[0] + gaps[1] * gaps[1] + gaps[2] * gaps[2])
+            grows = (value > 0.0) & (norm > 0.0)
+            value.add_(norm * grows, alpha=spec.resolution_m)
+            if grad is not None:
+                scale = grows / torch.where(grows, norm, 1.0)
+                for k in range(3):
+                    grad[:, k].addcmul_(gaps[k], scale)
 
     def envelope_min_distance_torch(self, centres_m: torch.Tensor, radii_m: torch.Tensor) -> torch.Tensor:
         """Torch twin of ``envelope_min_distance``, differentiable w.r.t. centres (and radii).

@@ -64,7 +64,7 @@ def dual_scene() -> tuple[list[Box], SignedDistanceField]:
 def test_sdf_matches_exact_box_distance(extents: tuple[list[float], list[float]]) -> None:
     """Within one cell where one box face is nearest; within 2.23 cells everywhere.
 
-    Error sources (all make the SDF smaller than the exact distance, i.e. conservative):
+    Main error sources (both make the SDF smaller than the exact distance: conservative):
     the voxelised boxes reach up to one cell beyond the real ones (overlap marking), per axis,
     so near box edges and corners the growth adds up to sqrt(2) or sqrt(3) cells; and on the
     ridge halfway between two boxes the distance has a kink that trilinear interpolation
@@ -79,8 +79,10 @@ def test_sdf_matches_exact_box_distance(extents: tuple[list[float], list[float]]
         rng = np.random.default_rng(100 + seed)
         # Between the border cell centres: the border half-cell is clamped (see sdf.py).
         points = rng.uniform(spec.origin_m + res / 2, spec.max_corner_m - res / 2, (20000, 3))
-        # Half of them near the boxes (inside and out), where the error matters.
-        near = [b.center_m + rng.uniform(-0.5, 0.5, (10000 // len(boxes), 3)) * (b.size_m + 4 * res) for b in boxes]
+        # A third of them near the boxes (inside and out, still between the border centres).
+        near = [
+            b.center_m + rng.uniform(-0.5, 0.5, (10000 // len(boxes), 3)) * (b.size_m + 3 * res) for b in boxes
+        ]
         points = np.concatenate([points, *near])
         exact = union_signed_distance(boxes, points)
         assert np.sum(exact < 0) > 1000 and np.sum(exact > 0) > 1000

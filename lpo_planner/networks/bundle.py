@@ -1,0 +1,115 @@
+"""Saving and loading a scenario's networks, with checks, and their model card.
+
+A model folder (``models/<scenario>/``) holds ``cvae.pt``, ``validity.pt``, ``distance.pt`` (each
+``{"config": ..., "state_dict": ...}``) and ``model_card.json`` (architecture, hyperparameters,
+data sizes, seeds, training time and machine, held-out metrics). The loader checks that each
+file exists, is readable, and matches the scenario (configuration size, condition size, latent
+size, grid shape), and names the file and the reason otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from ..scenarios import Scenario
+from .cvae import CVAE
+from .scene_nets import DistanceNet, ValidityNet
+
+NETWORK_FILES = {"cvae": "cvae.pt", "validity": "validity.pt", "distance": "distance.pt"}
+CARD_FILE = "model_card.json"
+GRID_SHAPE = (32, 32, 32)
+
+
+class ModelError(ValueError):
+    """A model file is missing, unreadable or does not match its scenario."""
+
+
+def build_network(kind: str, scenario: Scenario, **config) -> nn.Module:
+    """A fresh network of ``kind`` ("cvae", "validity", "distance") sized for ``scenario``;
+    ``config`` overrides architecture options (hidden, features, encoder)."""
+    con = scenario.constraint
+    if kind == "cvae":
+        return CVAE(scenario.robot.nq, con.condition_dim, scenario.latent_dim, scenario.robot.lower_rad,
+                    scenario.robot.upper_rad, con.condition_lower, con.condition_upper, **config)
+    cls = {"validity": ValidityNet, "distance": DistanceNet}.get(kind)
+    if cls is None:
+        raise ValueError(f"unknown network {kind!r}; known: {', '.join(NETWORK_FILES)}")
+    return cls(scenario.latent_dim, con.condition_dim, con.condition_lower, con.condition_upper, **config)
+
+
+def _expected(kind: str, scenario: Scenario) -> dict:
+    return {"scenario": scenario.name, "kind": kind, "nq": scenario.robot.nq,
+            "cond_dim": scenario.constraint.condition_dim, "latent_dim": scenario.latent_dim,
+            "grid_shape": list(GRID_SHAPE)}
+
+
+def save_network(folder: Path, kind: str, scenario: Scenario, net: nn.Module, config: dict) -> Path:
+    """Write ``folder/<kind>.pt`` atomically; ``config`` are the kwargs of ``build_network``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / NETWORK_FILES[kind]
+    tmp = path.with_suffix(".tmp")
+    meta = _expected(kind, scenario)
+    torch.save({"meta": meta, "config": config, "state_dict": net.state_dict()}, tmp)
+    tmp.replace(path)
+    return path
+
+
+def load_network(folder: Path, kind: str, scenario: Scenario) -> nn.Module:
+    """Read and check ``folder/<kind>.pt``; raises ModelError naming the file and the reason."""
+    path = Path(folder) / NETWORK_FILES[kind]
+    if not path.is_file():
+        raise ModelError(f"{path}: missing (train it with: lpo-planner train --scenario {scenario.name})")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # truncated or not a torch file
+        raise ModelError(f"{path}: cannot be read ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(blob, dict) or not {"meta", "config", "state_dict"} <= set(blob):
+        raise ModelError(f"{path}: not an lpo_planner model file")
+    expected = _expected(kind, scenario)
+    for key, value in expected.items():
+        if blob["meta"].get(key) != value:
+            raise ModelError(f"{path}: {key} is {blob['meta'].get(key)!r}, but scenario {scenario.name} needs {value!r}")
+    config = dict(blob["config"])
+    if "hidden" in config:
+        config["hidden"] = tuple(config["hidden"])
+    net = build_network(kind, scenario, **config)
+    try:
+        net.load_state_dict(blob["state_dict"])
+    except RuntimeError as exc:
+        raise ModelError(f"{path}: weights do not fit the architecture ({exc})") from exc
+    return net.eval()
+
+
+@dataclass
+class ScenarioModels:
+    """A scenario's trained networks and model card (networks not trained yet are None)."""
+
+    scenario: str
+    cvae: CVAE
+    validity: ValidityNet | None = None
+    distance: DistanceNet | None = None
+    card: dict = field(default_factory=dict)
+
+
+def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("cvae", "validity", "distance")) -> ScenarioModels:
+    """Load a model folder; every name in ``require`` must be present and valid."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ModelError(f"{folder}: model folder missing for scenario {scenario.name}")
+    nets = {}
+    for kind in NETWORK_FILES:
+        if kind in require or (folder / NETWORK_FILES[kind]).exists():
+            nets[kind] = load_network(folder, kind, scenario)
+    if "cvae" not in nets:
+        raise ModelError(f"{folder}: the CVAE is required")
+    card_path = folder / CARD_FILE
+    card = json.loads(card_path.read_text()) if card_path.is_file() else {}
+    for p in (n.parameters() for n in nets.values()):
+        for t in p:
+            t.requires_grad_(False)
+    return ScenarioModels(scenario.name, nets["cvae"], nets.get("validity"), nets.get("distance"), card)

@@ -1,0 +1,92 @@
+"""Scene-conditioned heads on the CVAE latent space.
+
+``ValidityNet``: V_xi(z_V, c, z) -> probability that D(z, c), projected, is valid in the scene
+(z_V: voxel-encoder features of the occupancy grid).
+``DistanceNet``: P_psi(z_S, c, z) -> d_min in metres (z_S: SDF-encoder features); its gradient
+with respect to z moves latent waypoints away from obstacles (paper eq. 2-3).
+
+Both are scene-batched: ``encode`` runs once per grid, ``head`` on many (z, c) per grid.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .grid_encoders import make_grid_encoder, sdf_input
+from .layers import Normalizer
+
+
+def _mlp(sizes: list[int], activation: type[nn.Module]) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for a, b in zip(sizes[:-2], sizes[1:-1]):
+        layers += [nn.Linear(a, b), activation()]
+    layers.append(nn.Linear(sizes[-2], sizes[-1]))
+    return nn.Sequential(*layers)
+
+
+class SceneHead(nn.Module):
+    """Grid encoder + MLP head over [z, scaled c, features].
+
+    Args:
+        latent_dim, cond_dim: sizes of z and c; c_lower, c_upper: condition bounds.
+        features: grid feature size; encoder: "conv" or "mlp"; hidden: head layer sizes.
+        activation: head nonlinearity.
+    """
+
+    def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int, encoder: str,
+                 hidden: tuple[int, ...], activation: type[nn.Module]) -> None:
+        super().__init__()
+        self.latent_dim, self.cond_dim = latent_dim, cond_dim
+        self.c_norm = Normalizer(c_lower, c_upper) if cond_dim else None
+        self.encoder = make_grid_encoder(encoder, features)
+        self.head = _mlp([latent_dim + cond_dim + features, *hidden, 1], activation)
+
+    def encode(self, grid: torch.Tensor) -> torch.Tensor:
+        """(S, 32, 32, 32) grids -> (S, features)."""
+        return self.encoder(self.prepare(grid))
+
+    def prepare(self, grid: torch.Tensor) -> torch.Tensor:
+        return grid
+
+    def head_forward(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        """features (S, F) or (F,), z (S, N, dz) or (N, dz), c likewise -> (S, N) or (N,)."""
+        if self.c_norm is not None:
+            c = self.c_norm(c)
+        f = features.unsqueeze(-2).expand(*z.shape[:-1], features.shape[-1])
+        return self.head(torch.cat([z, c, f], dim=-1)).squeeze(-1)
+
+    def forward(self, grid: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        return self.head_forward(self.encode(grid), z, c)
+
+
+class ValidityNet(SceneHead):
+    """Outputs logits; ``probability`` applies the sigmoid. Input grid: occupancy (0/1)."""
+
+    def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int = 4, encoder: str = "conv",
+                 hidden: tuple[int, ...] = (256, 256, 256)) -> None:
+        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.LeakyReLU)
+
+    def probability(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        return torch.sigmoid(self.head_forward(features, z, c))
+
+
+class DistanceNet(SceneHead):
+    """Outputs d_min in metres, linear (no sigmoid: the reference's bug). Input grid: SDF (m)."""
+
+    def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int = 16, encoder: str = "conv",
+                 hidden: tuple[int, ...] = (512, 512, 512)) -> None:
+        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.ReLU)
+
+    def prepare(self, grid: torch.Tensor) -> torch.Tensor:
+        return sdf_input(grid)
+
+    def gradient(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Predicted d_min (N,) and its gradient with respect to z (N, dz), for one scene's
+        features (F,) and a batch of latents: one backward pass for the whole batch (the rows
+        are independent)."""
+        z = z.detach().requires_grad_(True)
+        with torch.enable_grad():
+            d = self.head_forward(features.detach(), z, c)
+            (grad,) = torch.autograd.grad(d.sum(), z)
+        return d.detach(), grad

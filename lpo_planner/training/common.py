@@ -1,0 +1,50 @@
+"""Shared training utilities: seeding, device choice, early stopping, progress."""
+
+from __future__ import annotations
+
+import copy
+import random
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+
+def seed_all(seed: int) -> None:
+    """Seed python, numpy and torch RNGs."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch.manual_seed(seed)
+
+
+def pick_device(name: str = "auto") -> torch.device:
+    """CPU by default; CUDA when asked for ("cuda") or available ("auto")."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+@dataclass
+class EarlyStopping:
+    """Keeps the best state by a validation metric (lower is better) and says when to stop."""
+
+    patience: int
+    best: float = float("inf")
+    best_state: dict | None = None
+    best_step: int = 0
+    bad_checks: int = 0
+    history: list[tuple[int, float]] = field(default_factory=list)
+
+    def update(self, step: int, metric: float, model: torch.nn.Module) -> bool:
+        """Record a validation result; returns True when training should stop."""
+        self.history.append((step, metric))
+        if metric < self.best:
+            self.best, self.best_step, self.bad_checks = metric, step, 0
+            self.best_state = copy.deepcopy(model.state_dict())
+        else:
+            self.bad_checks += 1
+        return self.bad_checks >= self.patience
+
+    def restore(self, model: torch.nn.Module) -> None:
+        if self.best_state is not None:
+            model.load_state_dict(self.best_state)

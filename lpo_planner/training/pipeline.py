@@ -1,0 +1,163 @@
+"""``lpo-planner train`` and ``evaluate``: a scenario's networks from a generated data set.
+
+Order: CVAE (manifold set) -> validity labels (decoded prior samples per scene, cached in the
+data folder) -> validity network -> distance network (z = CVAE encoder mean of the labels'
+(q, c)) -> held-out metrics on the test scenes -> model card.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..bench.timing import machine_description
+from ..data.generate import code_version, load_manifold
+from ..networks.bundle import CARD_FILE, build_network, load_network, save_network
+from ..scenarios import Scenario
+from .common import pick_device
+from .cvae import CVAEConfig, train_cvae
+from .evaluate import evaluate_cvae, evaluate_distance, evaluate_validity
+from .scene_data import SceneSet, load_scene_set
+from .scene_nets import (SceneNetConfig, SceneSamples, distance_loss, distance_val_metric, predict,
+                         train_scene_net, validity_loss, validity_val_metric)
+from .validity_labels import validity_labels_for_scenes
+
+NETWORKS = ("cvae", "validity", "distance")
+
+
+@dataclass
+class TrainConfig:
+    """Everything ``train`` needs besides the data (all seeds included)."""
+
+    cvae: CVAEConfig = field(default_factory=CVAEConfig)
+    validity: SceneNetConfig = field(default_factory=lambda: SceneNetConfig(features=4, hidden=(256, 256, 256), steps=3000))
+    distance: SceneNetConfig = field(default_factory=lambda: SceneNetConfig(features=16, hidden=(512, 512, 512), steps=4000))
+    validity_labels_per_class: int = 100
+    workers: int = 2
+    device: str = "auto"
+    progress: bool = True
+
+
+def _validity_labels(scenario, cvae, cvae_cfg, scenes: SceneSet, data_dir: Path, kind: str, cfg: TrainConfig):
+    """Labels of every scene, cached in ``data_dir/validity_<kind>.npz`` keyed by the CVAE."""
+    with torch.no_grad():
+        key = float(sum(p.double().sum() for p in cvae.parameters()))
+    path = data_dir / f"validity_{kind}.npz"
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as f:
+            if float(f["cvae_key"]) == key and len(f["counts"]) == len(scenes):
+                offs = np.concatenate([[0], np.cumsum(f["counts"])])
+                return [(f["z"][a:b], f["c"][a:b], f["valid"][a:b]) for a, b in zip(offs[:-1], offs[1:])]
+    labels = validity_labels_for_scenes(scenario, cvae, cvae_cfg, scenes.seeds, scenes.boxes, cfg.validity_labels_per_class,
+                                        cfg.workers, desc=f"validity labels ({kind})")
+    np.savez_compressed(path, cvae_key=key, counts=np.array([len(l.valid) for l in labels]),
+                        z=np.concatenate([l.z for l in labels]), c=np.concatenate([l.c for l in labels]),
+                        valid=np.concatenate([l.valid for l in labels]))
+    return [(l.z, l.c, l.valid) for l in labels]
+
+
+def _samples(grids: np.ndarray, rows) -> SceneSamples:
+    f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
+    return SceneSamples(f(grids), [f(r[0]) for r in rows], [f(r[1]) for r in rows], [f(r[2]) for r in rows])
+
+
+def _distance_rows(cvae, scenes: SceneSet):
+    rows = []
+    with torch.no_grad():
+        for q, c, d in zip(scenes.label_q, scenes.label_c, scenes.label_d):
+            mu, _ = cvae.encode(torch.as_tensor(q, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32))
+            rows.append((mu.numpy(), c, d))
+    return rows
+
+
+def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tuple[str, ...] = NETWORKS,
+                   cfg: TrainConfig | None = None) -> dict:
+    """Train (some of) a scenario's networks, evaluate on the test scenes, write the model card."""
+    cfg = cfg or TrainConfig()
+    data_dir, out_dir = Path(data_dir), Path(out_dir)
+    device = pick_device(cfg.device)
+    card_path = out_dir / CARD_FILE
+    card = json.loads(card_path.read_text()) if card_path.is_file() else {}
+    card.update(scenario=scenario.name, code_version=code_version(), machine=machine_description(), device=str(device))
+    meta_path = data_dir / "metadata.json"
+    card["data"] = json.loads(meta_path.read_text()) if meta_path.is_file() else {"folder": data_dir.name}
+    card.setdefault("networks", {})
+    q, c = load_manifold(data_dir / "manifold.npz")
+    n_hold = max(1, len(q) // 10)  # the CVAE trainer validates on its own split; report on the last 10 %
+    cvae_cfg = {"hidden": list(cfg.cvae.hidden)}
+    if "cvae" in only:
+        res = train_cvae(scenario, q[:-n_hold], c[:-n_hold], cfg.cvae, device, cfg.progress)
+        cvae = res.net.cpu()
+        save_network(out_dir, "cvae", scenario, cvae, cvae_cfg)
+        card["networks"]["cvae"] = {"config": asdict(cfg.cvae), "steps": res.steps, "best_val_loss": res.best_val_loss,
+                                    "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in cvae.parameters())}
+    else:
+        cvae = load_network(out_dir, "cvae", scenario)
+    card["networks"].setdefault("cvae", {})["held_out"] = evaluate_cvae(scenario, cvae, q[-n_hold:], c[-n_hold:])
+    train_scenes = test_scenes = None
+    if "validity" in only or "distance" in only:
+        train_scenes, test_scenes = load_scene_set(data_dir, "train"), load_scene_set(data_dir, "test")
+    for kind in ("validity", "distance"):
+        if kind not in only:
+            continue
+        sc = cfg.validity if kind == "validity" else cfg.distance
+        net_cfg = {"features": sc.features, "encoder": sc.encoder, "hidden": list(sc.hidden)}
+        net = build_network(kind, scenario, **net_cfg).to(device)
+        if kind == "validity":
+            train_rows = _validity_labels(scenario, cvae, cvae_cfg, train_scenes, data_dir, "train", cfg)
+            test_rows = _validity_labels(scenario, cvae, cvae_cfg, test_scenes, data_dir, "test", cfg)
+            train_data, test_data = _samples(train_scenes.occupancy, train_rows), _samples(test_scenes.occupancy, test_rows)
+            res = train_scene_net(net, train_data, validity_loss, validity_val_metric, sc, f"validity {scenario.name}", cfg.progress)
+            logits = torch.cat(predict(res.net, test_data)).numpy()
+            metrics = evaluate_validity(logits, torch.cat(test_data.y).numpy() > 0.5)
+        else:
+            train_data = _samples(train_scenes.sdf_m, _distance_rows(cvae, train_scenes))
+            res = train_scene_net(net, train_data, distance_loss, distance_val_metric, sc, f"distance {scenario.name}", cfg.progress)
+            metrics = evaluate_distance(scenario, cvae, res.net.cpu(), test_scenes)
+        net = res.net.cpu()
+        save_network(out_dir, kind, scenario, net, net_cfg)
+        card["networks"][kind] = {"config": asdict(sc), "steps": res.steps, "best_val": res.best_val,
+                                  "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in net.parameters()),
+                                  "train_scenes": len(train_scenes), "test_scenes": len(test_scenes), "held_out": metrics}
+    card["written"] = time.strftime("%Y-%m-%d %H:%M:%S")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    card_path.write_text(json.dumps(card, indent=2, default=float) + "\n")
+    return card
+
+
+def evaluate_shipped(scenario: Scenario, model_dir: Path, data_dir: Path | None = None, n_scenes: int = 100,
+                     seed: int = 0, workers: int = 2) -> dict:
+    """Score a model folder on test scenes: those of ``data_dir`` (a generated data set), or a
+    freshly generated held-out set (``n_scenes`` test scenes, base seed ``seed``)."""
+    import tempfile
+
+    from ..data.generate import GenerateConfig, generate
+    from ..networks.bundle import load_models
+
+    models = load_models(model_dir, scenario)
+    with tempfile.TemporaryDirectory() as tmp:
+        if data_dir is None:
+            generate(GenerateConfig(scenario.name, Path(tmp), size=500, scenes=1, test_scenes=n_scenes, seed=seed,
+                                    workers=workers, progress=False))
+            data_dir = Path(tmp) / scenario.name
+        elif (Path(data_dir) / scenario.name).is_dir():
+            data_dir = Path(data_dir) / scenario.name
+        q, c = load_manifold(data_dir / "manifold.npz")
+        scenes = load_scene_set(data_dir, "test", n_scenes)
+        cfg = TrainConfig(workers=workers, progress=False)
+        rows = _validity_labels(scenario, models.cvae, {"hidden": list(models.cvae.encoder.layers[0].out_features
+                                                                      for _ in models.cvae.encoder.layers)},
+                                scenes, Path(tmp), "test", cfg)
+        logits = torch.cat(predict(models.validity, _samples(scenes.occupancy, rows))).numpy()
+        return {
+            "scenario": scenario.name,
+            "test_scenes": len(scenes),
+            "cvae": evaluate_cvae(scenario, models.cvae, q[-len(q) // 10:], c[-len(q) // 10:]),
+            "validity": evaluate_validity(logits, np.concatenate([r[2] for r in rows])),
+            "distance": evaluate_distance(scenario, models.cvae, models.distance, scenes),
+        }

@@ -1,0 +1,141 @@
+"""Scene-batched training of the validity and distance networks.
+
+Each step takes ``scenes_per_batch`` scenes and ``samples_per_scene`` labelled samples of each:
+the grid encoder runs once per scene, the head on all of its samples (the reference batched
+32 scenes x 200 configurations). Validation on a held-out 10 % of the training scenes drives
+early stopping; the test scenes stay untouched for ``evaluate``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from .common import EarlyStopping, seed_all
+
+
+@dataclass
+class SceneNetConfig:
+    """Hyperparameters of a scene-conditioned head."""
+
+    encoder: str = "conv"
+    features: int = 16
+    hidden: tuple[int, ...] = (512, 512, 512)
+    steps: int = 4000
+    scenes_per_batch: int = 16
+    samples_per_scene: int = 64
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    val_fraction: float = 0.1
+    val_every: int = 200
+    patience: int = 5
+    seed: int = 0
+
+
+@dataclass
+class SceneSamples:
+    """Labelled samples grouped by scene: grids (S, 32, 32, 32) and per scene z (n, dz),
+    c (n, l), y (n,) (d_min in metres, or 1/0 validity)."""
+
+    grids: torch.Tensor
+    z: list[torch.Tensor]
+    c: list[torch.Tensor]
+    y: list[torch.Tensor]
+
+    def __len__(self) -> int:
+        return self.grids.shape[0]
+
+    def subset(self, idx) -> "SceneSamples":
+        idx = list(idx)
+        return SceneSamples(self.grids[idx], [self.z[i] for i in idx], [self.c[i] for i in idx], [self.y[i] for i in idx])
+
+
+@dataclass
+class SceneNetTrainResult:
+    net: nn.Module
+    steps: int
+    best_val: float
+    train_time_s: float
+    history: list
+
+
+def _batch(data: SceneSamples, scenes: np.ndarray, per_scene: int, rng: np.random.Generator):
+    zs, cs, ys = [], [], []
+    for s in scenes:
+        n = len(data.y[s])
+        pick = torch.as_tensor(rng.choice(n, per_scene, replace=n < per_scene))
+        zs.append(data.z[s][pick])
+        cs.append(data.c[s][pick])
+        ys.append(data.y[s][pick])
+    return data.grids[torch.as_tensor(scenes)], torch.stack(zs), torch.stack(cs), torch.stack(ys)
+
+
+def predict(net, data: SceneSamples, chunk: int = 32) -> list[torch.Tensor]:
+    """Raw network outputs for every sample of every scene."""
+    net.eval()
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(data), chunk):
+            feats = net.encode(data.grids[start : start + chunk])
+            for k, f in enumerate(feats):
+                i = start + k
+                out.append(net.head_forward(f, data.z[i], data.c[i]))
+    return out
+
+
+def train_scene_net(net: nn.Module, data: SceneSamples, loss_fn, val_metric, cfg: SceneNetConfig, name: str,
+                    progress: bool = True) -> SceneNetTrainResult:
+    """Train ``net`` on ``data``; ``loss_fn(pred, y)``; ``val_metric(preds, ys) -> float`` (lower is better)."""
+    seed_all(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    order = rng.permutation(len(data))
+    n_val = max(1, int(round(len(data) * cfg.val_fraction))) if len(data) > 1 else 0
+    val_idx, train_idx = order[:n_val], order[n_val:]
+    train, val = data.subset(train_idx), data.subset(val_idx) if n_val else data
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.steps)
+    stopper = EarlyStopping(cfg.patience)
+    t0 = time.perf_counter()
+    bar = tqdm(range(1, cfg.steps + 1), desc=name, disable=not progress, unit="step")
+    step = 0
+    for step in bar:
+        net.train()
+        scenes = rng.choice(len(train), min(cfg.scenes_per_batch, len(train)), replace=False)
+        grids, z, c, y = _batch(train, scenes, cfg.samples_per_scene, rng)
+        loss = loss_fn(net(grids, z, c), y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        if step % cfg.val_every == 0 or step == cfg.steps:
+            metric = val_metric(predict(net, val), val.y)
+            bar.set_postfix(loss=f"{loss.item():.4f}", val=f"{metric:.4f}")
+            if stopper.update(step, metric, net):
+                break
+    stopper.restore(net)
+    return SceneNetTrainResult(net.eval(), step, stopper.best, time.perf_counter() - t0, stopper.history)
+
+
+def distance_loss(pred: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """MSE on d_min (metres), the paper's loss."""
+    return ((pred - y) ** 2).mean()
+
+
+def distance_val_metric(preds: list[torch.Tensor], ys: list[torch.Tensor]) -> float:
+    """Mean absolute error, metres."""
+    return float(torch.cat([(p - y).abs() for p, y in zip(preds, ys)]).mean())
+
+
+def validity_loss(logits: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    return nn.functional.binary_cross_entropy_with_logits(logits, y)
+
+
+def validity_val_metric(preds: list[torch.Tensor], ys: list[torch.Tensor]) -> float:
+    """Classification error at threshold 0.5 (logit 0), plus a tiny BCE tie-breaker."""
+    p, y = torch.cat(preds), torch.cat(ys)
+    return float(((p > 0).float() != y).float().mean() + 1e-3 * validity_loss(p, y))
