@@ -3,6 +3,7 @@
 Subcommands:
     bench-core   print the median time per call of the non-learned core on this machine
     demo         the strongest end-to-end demonstration the code has so far
+    plan         plan one committed benchmark problem and print what happened
     generate     write a scenario's data set (manifold set, scenes, distance-label inputs)
 """
 
@@ -62,11 +63,12 @@ def cmd_make_problems(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .data.generate import GenerateConfig, generate
+    from .data.generate import GenerateConfig, default_workers, generate
 
     config = GenerateConfig(
         scenario=args.scenario, out_dir=Path(args.out), size=args.size, scenes=args.scenes,
-        test_scenes=args.test_scenes, seed=args.seed, workers=args.workers,
+        test_scenes=args.test_scenes, seed=args.seed,
+        workers=default_workers() if args.workers is None else args.workers,
         labels_per_class=args.labels_per_class, progress=not args.no_progress,
     )
     try:
@@ -91,6 +93,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from .scenarios import load_scenario
     from .training.pipeline import NETWORKS, TrainConfig, train_scenario
 
+    import torch
+
+    torch.set_num_threads(args.threads)
     scenario = load_scenario(args.scenario)
     data = Path(args.data) / args.scenario if (Path(args.data) / args.scenario).is_dir() else Path(args.data)
     if not (data / "manifold.npz").is_file():
@@ -120,6 +125,80 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _save_plan(path: str, result, scenario_name: str, problem: int) -> None:
+    """Write the timed path of a plan result to .npz or .json (by suffix)."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    traj = result.trajectory
+    data = {
+        "scenario": scenario_name,
+        "problem": problem,
+        "planner": result.planner,
+        "status": result.status.value,
+        "message": result.message,
+        "planning_time_s": result.planning_time_s,
+        "path": result.path,
+        "joint_names": list(traj.joint_names) if traj is not None else [],
+        "times_s": traj.times_s if traj is not None else np.empty(0),
+        "positions": traj.positions if traj is not None else np.empty((0, result.path.shape[1])),
+        "velocities": traj.velocities if traj is not None else np.empty((0, result.path.shape[1])),
+        "accelerations": traj.accelerations if traj is not None else np.empty((0, result.path.shape[1])),
+    }
+    out = Path(path)
+    if out.suffix == ".json":
+        out.write_text(json.dumps({k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in data.items()}))
+    elif out.suffix == ".npz":
+        np.savez_compressed(out, **{k: np.asarray(v) for k, v in data.items()})
+    else:
+        raise ValueError(f"--out must end in .npz or .json, got {path!r}")
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from .planning import PLANNERS, make_planner
+    from .problems import load_problem
+    from .scenarios import load_scenario
+
+    if args.planner not in PLANNERS:
+        raise ValueError(f"unknown planner {args.planner!r}; known: {', '.join(sorted(PLANNERS))}")
+    if args.out is not None and not args.out.endswith((".npz", ".json")):
+        raise ValueError(f"--out must end in .npz or .json, got {args.out!r}")
+    scenario = load_scenario(args.scenario)
+    problem = load_problem(scenario, args.problem)
+    kwargs = {}
+    if args.interval is not None:
+        if "interval" in {f.name for f in dataclasses.fields(PLANNERS[args.planner].options_type)}:
+            kwargs["interval"] = args.interval
+        else:
+            print(f"note: --interval is for the LPO planner; {args.planner} ignores it")
+    planner = make_planner(args.planner, scenario, problem.scene.boxes, **kwargs)
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=args.time_limit, seed=args.seed)
+    print(f"{args.scenario} problem {args.problem}, planner {result.planner}, seed {args.seed}, "
+          f"time limit {args.time_limit:g} s")
+    print(f"status:   {result.status.value} ({result.message})")
+    print(f"times:    planning {result.planning_time_s:.3f} s = search {result.search_time_s:.3f} s + "
+          f"check {result.check_time_s:.3f} s + shortcut/timing {result.shortcut_time_s:.3f} s"
+          + (f" (setup {result.setup_time_s:.3f} s, outside the limit)" if result.setup_time_s >= 1e-3 else ""))
+    print(f"counts:   {result.iterations} iterations, trees {list(result.tree_sizes)}, {result.replans} replans, "
+          f"{result.moved_waypoints} moved waypoints ({result.moves_succeeded} succeeded)")
+    if result.success:
+        print(f"path:     {len(result.path)} waypoints, {result.path_length_rad:.3f} rad "
+              f"(search path {result.raw_path_length_rad:.3f} rad, {result.shortcuts} of "
+              f"{result.shortcut_attempts} shortcuts)")
+        if result.trajectory is not None:
+            check = result.trajectory.check_limits()
+            print(f"timing:   {result.trajectory.duration_s:.3f} s, peak velocity {check.max_velocity_ratio:.0%} "
+                  f"and acceleration {check.max_acceleration_ratio:.0%} of the limits")
+    if args.out is not None:
+        _save_plan(args.out, result, args.scenario, args.problem)
+        print(f"saved:    {args.out}")
+    return 0 if result.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lpo-planner", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -138,6 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="processes for validity labels")
     p.add_argument("--device", default="auto", help="auto (CUDA when available), cpu or cuda")
     p.add_argument("--quick", action="store_true", help="short schedules, to check the pipeline")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch CPU threads (default 1: on a busy 2-core machine more threads run several times slower)")
     p.set_defaults(func=cmd_train)
     p = sub.add_parser("evaluate", help="score the shipped models on held-out test scenes")
     p.add_argument("--scenario", required=True)
@@ -146,6 +227,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", type=int, default=100, help="test scenes to score (default 100)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_evaluate)
+    p = sub.add_parser("plan", help="plan one committed benchmark problem")
+    p.add_argument("--scenario", required=True, help="panda_orientation, panda_dual or panda_dual_orientation")
+    p.add_argument("--problem", type=int, default=0, help="index into the committed problem set (default 0)")
+    p.add_argument("--planner", default="cbirrt2", help="registered planner name (default cbirrt2)")
+    p.add_argument("--interval", type=int, default=None,
+                   help="LPO check interval (the LPO planner only; other planners ignore it and say so)")
+    p.add_argument("--time-limit", type=float, default=60.0, help="seconds (default 60)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", default=None, help="save the timed path to FILE (.npz or .json)")
+    p.set_defaults(func=cmd_plan)
     p = sub.add_parser("demo", help="run the demonstration")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.set_defaults(func=cmd_demo)
@@ -156,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", type=int, default=500, help="training scenes (default 500)")
     p.add_argument("--test-scenes", type=int, default=100, help="test scenes = benchmark problems (default 100)")
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: every core)")
     p.add_argument("--labels-per-class", type=int, default=100,
                    help="colliding and free distance labels per scene (default 100 each)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")

@@ -7,6 +7,9 @@ import torch
 
 from lpo_planner.robot import load_dual_panda, load_panda
 
+# One torch thread: on a 2-core machine running other work, more threads are several times slower.
+torch.set_num_threads(1)
+
 
 @pytest.fixture(autouse=True)
 def _seed_everything():

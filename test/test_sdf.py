@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from lpo_planner import sdf as sdf_module
 from lpo_planner.bench.sdf_speed import sdf_timings
 from lpo_planner.geometry import Box, GridSpec, union_signed_distance
 from lpo_planner.grid import voxelize_boxes
@@ -167,6 +168,24 @@ def test_torch_matches_numpy(dual_scene) -> None:
     got32 = sdf.interpolate_torch(torch.tensor(points, dtype=torch.float32))
     assert got32.dtype == torch.float32
     np.testing.assert_allclose(got32.numpy(), expected, atol=1e-5)
+
+
+def test_chunked_lookups_match_one_pass(dual_scene, monkeypatch) -> None:
+    """Chunk boundaries change nothing (CPU lookups go in chunks; other devices in one pass)."""
+    _, sdf = dual_scene
+    spec = sdf.spec
+    points = np.random.default_rng(9).uniform(spec.origin_m - 0.1, spec.max_corner_m + 0.1, (1000, 3))
+    x = torch.tensor(points, requires_grad=True)
+    one_value = sdf.interpolate(points)
+    one_torch = sdf.interpolate_torch(x)
+    (one_grad,) = torch.autograd.grad(one_torch.sum(), x)
+    monkeypatch.setattr(sdf_module, "_NUMPY_CHUNK", 7)
+    monkeypatch.setattr(sdf_module, "_TORCH_CPU_CHUNK", 7)
+    np.testing.assert_array_equal(sdf.interpolate(points), one_value)
+    chunked_torch = sdf.interpolate_torch(x)
+    (chunked_grad,) = torch.autograd.grad(chunked_torch.sum(), x)
+    torch.testing.assert_close(chunked_torch, one_torch, rtol=0, atol=0)
+    torch.testing.assert_close(chunked_grad, one_grad, rtol=0, atol=0)
 
 
 def test_torch_gradient_matches_finite_differences(dual_scene) -> None:

@@ -164,8 +164,9 @@ class TimedTrajectory:
         a = _waypoint_accelerations(w, np.diff(t))
         v_ratio = float(max(np.max(np.abs(w) / vmax), np.max(np.abs(vel) / vmax)))
         a_ratio = float(max(np.max(np.abs(a) / amax), np.max(np.abs(acc) / amax)))
-        if not np.allclose(acc, a, rtol=1e-9, atol=1e-9):
-            return LimitCheck(False, "stored accelerations differ from the finite differences", v_ratio, a_ratio)
+        if np.any(np.abs(acc - a) > tolerance * amax) or np.any(np.abs(vel) > (1.0 + tolerance) * vmax):
+            return LimitCheck(False, "stored accelerations differ from the finite differences of the samples "
+                                     "(or stored velocities exceed the limits)", v_ratio, a_ratio)
         if v_ratio > 1.0 + tolerance:
             return LimitCheck(False, f"velocity reaches {v_ratio:.4f} x its limit", v_ratio, a_ratio)
         if a_ratio > 1.0 + tolerance:
@@ -284,6 +285,8 @@ def time_parameterize(
         dt = dt * np.sqrt(worst) * (1.0 + 1e-9)
         w = steps / dt[:, None]
     times = np.concatenate([[0.0], np.cumsum(dt)])
+    dt = np.diff(times)  # what check_limits will recompute from the times
+    w = steps / dt[:, None]
     return TimedTrajectory(
         times, q, _waypoint_velocities(w, dt), _waypoint_accelerations(w, dt), vmax, amax, tuple(joint_names)
     )

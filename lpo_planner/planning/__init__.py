@@ -1,0 +1,31 @@
+"""Planners: CBiRRT2 and its sampling baselines, with shared verification, shortcutting and time
+parameterisation.
+
+Layout (one module per concept):
+    result.py    PlanStatus, PlanResult
+    base.py      Planner (input checks, time limit, verify + shortcut + timing), registry
+    cbirrt2.py   CBiRRT2 (Berenson et al.), PrecomputedGraph
+    verify.py    verify_path, densify
+    shortcut.py  shortcut_path (geodesic shortcuts on the manifold)
+    timing.py    time_parameterize, TimedTrajectory
+
+Usage::
+
+    planner = make_planner("cbirrt2", scenario, problem.scene.boxes)
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    if result.success: result.trajectory.times_s, result.trajectory.positions
+"""
+
+from .base import PLANNERS, Planner, PlannerOptions, SearchContext, SearchOutcome, SearchStats, make_planner, register_planner
+from .cbirrt2 import CBiRRT2, CBiRRT2Options, PrecomputedGraph, PrecomputedGraphOptions
+from .result import PlanResult, PlanStatus, path_length_rad
+from .shortcut import ShortcutResult, shortcut_path
+from .timing import LimitCheck, TimedTrajectory, panda_acceleration_limits, time_parameterize
+from .verify import VerificationResult, densify, verify_path
+
+__all__ = [
+    "PLANNERS", "Planner", "PlannerOptions", "SearchContext", "SearchOutcome", "SearchStats", "make_planner",
+    "register_planner", "CBiRRT2", "CBiRRT2Options", "PrecomputedGraph", "PrecomputedGraphOptions", "PlanResult",
+    "PlanStatus", "path_length_rad", "ShortcutResult", "shortcut_path", "LimitCheck", "TimedTrajectory",
+    "panda_acceleration_limits", "time_parameterize", "VerificationResult", "densify", "verify_path",
+]

@@ -1,0 +1,115 @@
+"""Networks: shapes, gradients, save/load round trips, file checks, and that training learns."""
+
+import numpy as np
+import pytest
+import torch
+
+from lpo_planner.networks.bundle import ModelError, build_network, load_models, load_network, save_network
+from lpo_planner.scenarios import load_scenario
+from lpo_planner.training.cvae import CVAEConfig, train_cvae
+from lpo_planner.training.scene_nets import (SceneNetConfig, SceneSamples, distance_loss, distance_val_metric,
+                                             train_scene_net)
+
+
+@pytest.fixture(scope="module")
+def dual():
+    return load_scenario("panda_dual")
+
+
+@pytest.fixture(scope="module")
+def single():
+    return load_scenario("panda_orientation")
+
+
+def test_shapes_and_gradient_flow(dual):
+    cvae = build_network("cvae", dual, hidden=(64, 64))
+    q = torch.tensor(dual.robot.random_configurations(np.random.default_rng(0), 5), dtype=torch.float32)
+    c = torch.rand(5, 3) * 0.1 + torch.tensor([0.3, 0.05, 0.5])
+    mu, logvar = cvae.encode(q, c)
+    assert mu.shape == (5, 8) and logvar.shape == (5, 8)
+    assert cvae.decode(mu, c).shape == (5, 14)
+    loss, _, _ = cvae.loss(q, c, 0.1)
+    loss.backward()
+    assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in cvae.parameters())
+    for kind in ("validity", "distance"):
+        net = build_network(kind, dual, hidden=(32, 32))
+        grids = torch.rand(3, 32, 32, 32)
+        z, cc = torch.randn(3, 7, 8), torch.rand(3, 7, 3)
+        out = net(grids, z, cc)
+        assert out.shape == (3, 7)
+        out.sum().backward()
+        assert all(p.grad is not None for p in net.parameters())
+    dist = build_network("distance", dual, hidden=(32, 32))
+    feats = dist.encode(torch.rand(1, 32, 32, 32))[0]
+    z, c = torch.randn(10, 8), torch.rand(10, 3)
+    d, g = dist.gradient(feats, z, c)
+    assert d.shape == (10,) and g.shape == (10, 8) and torch.isfinite(g).all()
+    # one backward pass for the batch gives each row's own gradient
+    d1, g1 = dist.gradient(feats, z[3:4], c[3:4])
+    assert torch.allclose(g1[0], g[3], atol=1e-6) and torch.allclose(d1[0], d[3], atol=1e-6)
+
+
+def test_mlp_encoder_option(single):
+    net = build_network("distance", single, encoder="mlp", hidden=(16,))
+    net.eval()
+    assert net(torch.rand(2, 32, 32, 32), torch.randn(2, 3, 5), torch.zeros(2, 3, 0)).shape == (2, 3)
+    with pytest.raises(ValueError, match="unknown grid encoder"):
+        build_network("distance", single, encoder="transformer")
+
+
+def test_save_load_round_trip(tmp_path, dual):
+    for kind in ("cvae", "validity", "distance"):
+        cfg = {"hidden": [32, 32]}
+        net = build_network(kind, dual, **cfg).eval()
+        save_network(tmp_path, kind, dual, net, cfg)
+        back = load_network(tmp_path, kind, dual)
+        for a, b in zip(net.state_dict().values(), back.state_dict().values()):
+            assert torch.equal(a, b)
+    models = load_models(tmp_path, dual)
+    assert models.validity is not None and models.distance is not None
+
+
+def test_bad_model_files_raise_clear_errors(tmp_path, dual, single):
+    with pytest.raises(ModelError, match="missing"):
+        load_network(tmp_path, "cvae", dual)
+    net = build_network("cvae", dual, hidden=(16,))
+    path = save_network(tmp_path, "cvae", dual, net, {"hidden": [16]})
+    with pytest.raises(ModelError, match="scenario is 'panda_dual'"):
+        load_network(tmp_path, "cvae", single)  # mismatched scenario
+    path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    with pytest.raises(ModelError, match="cannot be read"):
+        load_network(tmp_path, "cvae", dual)
+    with pytest.raises(ModelError, match="model folder missing"):
+        load_models(tmp_path / "nowhere", dual)
+
+
+def test_tiny_cvae_training_lowers_the_loss(single):
+    from lpo_planner.constraints import project
+
+    rng = np.random.default_rng(0)
+    qs = []
+    for q in single.robot.random_configurations(rng, 300):
+        r = project(single.constraint, q, None)
+        if r.converged:
+            qs.append(r.q)
+    q = np.array(qs)
+    c = np.zeros((len(q), 0))
+    cfg = CVAEConfig(hidden=(64, 64), steps=400, warmup_steps=100, val_every=100, patience=100)
+    res = train_cvae(single, q, c, cfg, torch.device("cpu"), progress=False)
+    first, last = res.history[0][1], res.best_val_loss
+    assert last < first
+
+
+def test_tiny_distance_training_lowers_the_error(single):
+    # a synthetic, learnable target: d = first latent coordinate scaled by the grid's mean
+    gen = torch.Generator().manual_seed(0)
+    grids = torch.rand(8, 32, 32, 32, generator=gen) * 0.5
+    z = [torch.randn(40, 5, generator=gen) for _ in range(8)]
+    y = [0.1 * zi[:, 0] + g.mean() for zi, g in zip(z, grids)]
+    data = SceneSamples(grids, z, [torch.zeros(40, 0)] * 8, y)
+    net = build_network("distance", single, hidden=(64, 64))
+    cfg = SceneNetConfig(hidden=(64, 64), steps=150, scenes_per_batch=2, samples_per_scene=20, val_every=50,
+                         patience=100, lr=3e-3, val_fraction=0.25)
+    res = train_scene_net(net, data, distance_loss, distance_val_metric, cfg, "test", progress=False)
+    assert res.history[-1][1] < res.history[0][1]
+    assert res.best_val < 0.05
