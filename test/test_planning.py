@@ -139,6 +139,9 @@ def test_invalid_endpoints_are_reported(orientation):
     r = planner.plan(outside, p.goal, p.condition, time_limit_s=5.0)
     assert r.status is PlanStatus.START_INVALID and "joint limits" in r.message
 
+    same = planner.plan(p.start, p.start, p.condition, time_limit_s=5.0)
+    assert same.success and same.path_length_rad == 0.0 and same.trajectory.duration_s == 0.0
+
     with pytest.raises(ValueError, match="shape"):
         planner.plan(p.start[:5], p.goal, p.condition)
     with pytest.raises(ValueError, match="NaN"):

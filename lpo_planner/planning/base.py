@@ -28,6 +28,7 @@ Planners register by name (``register_planner``) and are built by ``make_planner
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -388,9 +389,11 @@ def make_planner(
     names = {f.name for f in dataclasses.fields(cls.options_type)}
     option_kwargs = {k: v for k, v in kwargs.items() if k in names}
     other = {k: v for k, v in kwargs.items() if k not in names}
+    accepted = set(inspect.signature(cls.__init__).parameters) - {"self", "scenario", "boxes", "options"}
+    unknown = sorted(set(other) - accepted)
+    if unknown:
+        raise ValueError(f"planner {name!r} has no option or argument {', '.join(unknown)} "
+                         f"(options: {', '.join(sorted(names))}; arguments: {', '.join(sorted(accepted)) or 'none'})")
     base = cls.options_type() if options is None else options
     opts = dataclasses.replace(base, **option_kwargs) if option_kwargs else base
-    try:
-        return cls(scenario, boxes, opts, **other)
-    except TypeError as exc:
-        raise ValueError(f"planner {name!r}: {exc} (options: {', '.join(sorted(names))})") from exc
+    return cls(scenario, boxes, opts, **other)

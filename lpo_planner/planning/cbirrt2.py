@@ -36,12 +36,15 @@ REFERENCE section 5); it is not implemented here because it needs the trained mo
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..geodesic import motion_valid
+from ..geometry import Box
+from ..scenarios import Scenario
 from .base import Planner, PlannerOptions, SearchContext, SearchOutcome, register_planner
 
 CONFIGURATION_STEP_RAD = 0.5
@@ -178,6 +181,9 @@ class CBiRRT2(Planner):
 
     def _search(self, ctx: SearchContext) -> SearchOutcome:
         start_tree, goal_tree = Tree(ctx.start), Tree(ctx.goal)
+        if np.array_equal(ctx.start, ctx.goal):
+            ctx.stats.tree_sizes = (1, 1)
+            return SearchOutcome(np.stack([ctx.start, ctx.goal]), "start and goal are the same configuration")
         tree_a, tree_b = start_tree, goal_tree
         stats = ctx.stats
         try:
@@ -234,7 +240,9 @@ class PrecomputedGraph(CBiRRT2):
     name = "precomputed_graph"
     options_type = PrecomputedGraphOptions
 
-    def __init__(self, scenario, boxes=(), options=None) -> None:
+    def __init__(
+        self, scenario: Scenario, boxes: Sequence[Box] = (), options: PrecomputedGraphOptions | None = None
+    ) -> None:
         super().__init__(scenario, boxes, options)
         self._graph_key: bytes | None = None
         self.graph: np.ndarray = np.empty((0, self.robot.nq))
