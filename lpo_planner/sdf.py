@@ -310,8 +310,11 @@ class SignedDistanceField:
         any_outside = any(lo < -0.5 or hi > n - 0.5 for (lo, hi), n in zip(extremes, spec.shape))
         flat = None
         frac = []
+        unclamped = []
         for k, n in enumerate(spec.shape):
             u = u_raw[k].clamp(0.0, n - 1)
+            if grad is not None:
+                unclamped.append(u == u_raw[k])
             base = u.to(torch.int64)  # 0 <= u <= n - 1: truncation is floor
             frac.append(u.sub_(base))
             flat = base if flat is None else flat.mul_(n).add_(base)
@@ -329,8 +332,7 @@ class SignedDistanceField:
             h1 = torch.addcmul(dz[2], ty, dz[3] - dz[2])
             gz = torch.addcmul(h0, tx, h1 - h0)
             for k, g in enumerate((gx, gy, gz)):  # zero where clamped (beyond the border centres)
-                inside = (u_raw[k] >= 0.0) & (u_raw[k] <= spec.shape[k] - 1)
-                torch.mul(g, inside, out=grad[:, k])
+                torch.mul(g, unclamped[k], out=grad[:, k])
             grad.mul_(inv_res)
         if any_outside:
             gaps = [u - u.clamp(-0.5, n - 0.5) for u, n in zip(u_raw, spec.shape)]  # index units

@@ -29,3 +29,5 @@ __all__ = [
     "PlanStatus", "path_length_rad", "ShortcutResult", "shortcut_path", "LimitCheck", "TimedTrajectory",
     "panda_acceleration_limits", "time_parameterize", "VerificationResult", "densify", "verify_path",
 ]
+from .latent_sampling import LatentSampling  # noqa: E402  (registers "latent_sampling")
+from .lcbirrt import LCBiRRT, LCBiRRTLPO, LCBiRRTOptions  # noqa: E402  (registers "lcbirrt", "lcbirrt_lpo")

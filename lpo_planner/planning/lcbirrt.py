@@ -1,0 +1,443 @@
+"""LCBiRRT and LCBiRRT-LPO: constrained bidirectional RRT in the CVAE's latent space.
+
+Paper Algorithm 1 (Latent Constrained Bi-RRT), with its path check CheckPathValid (Algorithm 2)
+and MoveNodeZ (Algorithm 3). Nodes are x = (q, z): z is the latent vector, q the projected,
+exactly checked configuration once the lazy check has seen it.
+
+    z_init, z_goal <- E(q_init), E(q_goal)                           (encoder means)
+    while not timeout:
+        z_rand <- RandomConfigZ()            a validity-filtered prior sample (or the other root,
+                                             with probability goal_bias: SampleStartGoal)
+        x_a, res <- ConstrainedExtendZ(T_a, z_rand)          one latent step in Phi(z) space,
+                                                             checked by the validity network only
+        if res != Trapped:
+            repeat x_new, res <- ConstrainedExtendZ(T_b, z_a) while res == Advanced
+            if res == Reached:
+                n <- n + 1
+                CheckPathValid(T_a, x_a, n) and CheckPathValid(T_b, x_new, n); on a failure:
+                    x_last <- GetLastValid(...); LatentJump(T, T_other, q_last); continue
+                return path(T_a, T_b)
+        with probability p_q: ConstrainedExtendQ(T_a, RandomConfigQ())
+        Swap(T_a, T_b)
+
+CheckPathValid decodes, projects and checks each unchecked waypoint exactly (Coal), then each
+unchecked edge by the discrete geodesic. Every ``interval``-th Reached event it runs local
+path optimisation (LPO): an invalid waypoint is moved by MoveNodeZ (z <- z + gamma grad_z P,
+at most N_max steps, stopping at the first exactly valid decode); an invalid edge is
+interpolated on the manifold (InterpolateQ), each interpolant encoded and, if invalid, moved,
+and the pieces checked. Otherwise (and always for plain LCBiRRT, ``interval`` = 0) the first
+invalid waypoint or edge deletes its branch. Small departures from the paper, for speed:
+an interpolant that is already valid is kept without moving it, and LatentJump reaching the
+other tree's node connects the trees at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from scipy.special import ndtr, ndtri
+
+from ..collision import CollisionChecker
+from ..geodesic import motion_valid
+from ..geometry import Box
+from ..grid import voxelize_boxes
+from ..networks.bundle import ScenarioModels
+from ..scenarios import Scenario
+from ..sdf import SignedDistanceField
+from .base import Planner, PlannerOptions, SearchContext, SearchOutcome, register_planner
+from .cbirrt2 import CONFIGURATION_STEP_RAD, Extend
+
+
+@dataclass
+class LCBiRRTOptions(PlannerOptions):
+    """LCBiRRT(-LPO) settings (REFERENCE section 5 defaults).
+
+    Attributes:
+        interval: LPO on every interval-th Reached event; 0 disables LPO (plain LCBiRRT).
+        gamma: MoveNodeZ step size (paper 0.8). n_max: MoveNodeZ steps (paper 10).
+        latent_step: extension step in Phi(z) (normal-CDF) space (reference 0.1).
+        q_step_rad: configuration-space step of LatentJump / ConstrainedExtendQ (0.5 rad).
+        p_q: probability of a ConstrainedExtendQ per iteration (reference 0.001).
+        goal_bias: probability that the random target is the other tree's root.
+        sample_batch: prior samples per validity-filtering batch (reference 1024).
+        validity_threshold: the validity network's "valid" probability (0.5).
+        interpolate_step_rad: spacing of InterpolateQ's interpolants, radians.
+    """
+
+    interval: int = 0
+    gamma: float = 0.8
+    n_max: int = 10
+    latent_step: float = 0.1
+    q_step_rad: float = CONFIGURATION_STEP_RAD
+    p_q: float = 0.001
+    goal_bias: float = 0.05
+    sample_batch: int = 1024
+    validity_threshold: float = 0.5
+    interpolate_step_rad: float = 0.25
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.interval < 0:
+            raise ValueError(f"interval must be >= 0 (0: no LPO), got {self.interval}")
+        if not self.gamma > 0 or self.n_max < 1:
+            raise ValueError(f"gamma must be > 0 and n_max >= 1, got {self.gamma}, {self.n_max}")
+        if not 0 < self.latent_step < 1:
+            raise ValueError(f"latent_step must lie in (0, 1) (Phi space), got {self.latent_step}")
+
+
+class LatentTree:
+    """Nodes (z, u = Phi(z), q or NaN, parent); branches can be deleted (marked dead)."""
+
+    def __init__(self, z_root: np.ndarray, q_root: np.ndarray, capacity: int = 512) -> None:
+        dz, nq = len(z_root), len(q_root)
+        self.z = np.zeros((capacity, dz))
+        self.u = np.zeros((capacity, dz))
+        self.q = np.full((capacity, nq), np.nan)
+        self.parent = np.full(capacity, -1)
+        self.alive = np.zeros(capacity, dtype=bool)
+        self.edge_ok = np.zeros(capacity, dtype=bool)  # edge parent -> node checked valid
+        self.n = 0
+        self.add(z_root, -1, q_root)
+        self.edge_ok[0] = True
+
+    def _grow(self) -> None:
+        for name in ("z", "u", "q", "parent", "alive", "edge_ok"):
+            a = getattr(self, name)
+            setattr(self, name, np.concatenate([a, np.full_like(a, np.nan if name == "q" else 0)]))
+        self.parent[self.n:] = -1
+
+    def add(self, z: np.ndarray, parent: int, q: np.ndarray | None = None, edge_ok: bool = False) -> int:
+        if self.n == len(self.z):
+            self._grow()
+        i = self.n
+        self.z[i], self.u[i], self.parent[i], self.alive[i], self.edge_ok[i] = z, ndtr(z), parent, True, edge_ok
+        self.q[i] = np.nan if q is None else q
+        self.n += 1
+        return i
+
+    def set_z(self, i: int, z: np.ndarray) -> None:
+        self.z[i], self.u[i] = z, ndtr(z)
+
+    def nearest_u(self, u: np.ndarray) -> int:
+        d = np.sum((self.u[: self.n] - u) ** 2, axis=1)
+        d[~self.alive[: self.n]] = np.inf
+        return int(np.argmin(d))
+
+    def nearest_checked_q(self, q: np.ndarray) -> int:
+        d = np.sum((self.q[: self.n] - q) ** 2, axis=1)
+        d[~self.alive[: self.n] | np.isnan(d)] = np.inf
+        return int(np.argmin(d))
+
+    def path_to(self, i: int) -> list[int]:
+        """Node indices from the root to i."""
+        out = []
+        while i >= 0:
+            out.append(i)
+            i = int(self.parent[i])
+        return out[::-1]
+
+    def delete_branch(self, i: int) -> None:
+        """Mark node i and all its descendants dead (DeleteBranch)."""
+        dead = np.zeros(self.n, dtype=bool)
+        dead[i] = True
+        parents = self.parent[: self.n]
+        while True:
+            new = self.alive[: self.n] & ~dead & (parents >= 0) & dead[np.maximum(parents, 0)]
+            if not new.any():
+                break
+            dead |= new
+        self.alive[: self.n] &= ~dead
+
+    @property
+    def size(self) -> int:
+        return int(self.alive[: self.n].sum())
+
+
+class LatentModels:
+    """The networks bound to one scene and condition: encode, decode, validity, distance gradient."""
+
+    def __init__(self, models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField, condition: np.ndarray):
+        self.cvae, self.validity, self.distance = models.cvae, models.validity, models.distance
+        self.c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
+        with torch.no_grad():
+            self.v_feat = self.validity.encode(torch.as_tensor(occupancy[None], dtype=torch.float32))[0]
+            self.d_feat = (self.distance.encode(torch.as_tensor(sdf.values_m[None], dtype=torch.float32))[0]
+                           if self.distance is not None else None)
+
+    def _c(self, n: int) -> torch.Tensor:
+        return self.c.expand(n, -1)
+
+    def encode(self, q: np.ndarray) -> np.ndarray:
+        """Encoder means, (n, nq) -> (n, dz)."""
+        with torch.no_grad():
+            mu, _ = self.cvae.encode(torch.as_tensor(np.atleast_2d(q), dtype=torch.float32), self._c(len(np.atleast_2d(q))))
+        return mu.double().numpy()
+
+    def decode(self, z: np.ndarray) -> np.ndarray:
+        """(n, dz) -> (n, nq), radians, not projected."""
+        z = np.atleast_2d(z)
+        with torch.no_grad():
+            return self.cvae.decode(torch.as_tensor(z, dtype=torch.float32), self._c(len(z))).double().numpy()
+
+    def valid_probability(self, z: np.ndarray) -> np.ndarray:
+        z = np.atleast_2d(z)
+        with torch.no_grad():
+            return self.validity.probability(self.v_feat, torch.as_tensor(z, dtype=torch.float32), self._c(len(z))).numpy()
+
+    def distance_gradient(self, z: np.ndarray) -> np.ndarray:
+        """grad_z P(z_S, c, z), (dz,) (paper eq. 2)."""
+        _, g = self.distance.gradient(self.d_feat, torch.as_tensor(z[None], dtype=torch.float32), self._c(1))
+        return g[0].double().numpy()
+
+
+def _join(head: np.ndarray, tail: np.ndarray) -> np.ndarray:
+    """Concatenate two waypoint lists, dropping the tail's first point if it repeats the head's last."""
+    if np.allclose(head[-1], tail[0], atol=1e-9):
+        tail = tail[1:]
+    return np.concatenate([head, tail])
+
+
+@register_planner
+class LCBiRRT(Planner):
+    """Latent Constrained Bi-RRT (paper Algorithm 1); LPO (Algorithms 2-3) when interval > 0.
+
+    Args:
+        scenario, boxes, options: as for every planner.
+        models: the scenario's trained networks (CVAE, validity; distance for LPO).
+        occupancy: the scene's occupancy grid (default: voxelised fixed + ``boxes``).
+        sdf: its signed distance field (default: computed from ``occupancy``).
+    """
+
+    name = "lcbirrt"
+    options_type = LCBiRRTOptions
+
+    def __init__(self, scenario: Scenario, boxes=(), options: LCBiRRTOptions | None = None,
+                 models: ScenarioModels | None = None, occupancy: np.ndarray | None = None,
+                 sdf: SignedDistanceField | None = None) -> None:
+        super().__init__(scenario, boxes, options)
+        if models is None or models.validity is None:
+            raise ValueError(f"{self.name} needs the scenario's trained models (CVAE and validity network)")
+        if self.options.interval > 0 and models.distance is None:
+            raise ValueError(f"{self.name} with LPO (interval > 0) needs the distance network")
+        self.models = models
+        self.occupancy = voxelize_boxes(list(scenario.fixed_boxes) + list(self.boxes), scenario.grid) if occupancy is None else occupancy
+        self.sdf = SignedDistanceField.from_occupancy(self.occupancy, scenario.grid) if sdf is None else sdf
+        self._bound: LatentModels | None = None
+        self._bound_key: bytes | None = None
+        self._buffer = np.zeros((0, scenario.latent_dim))
+
+    def prepare(self, condition: np.ndarray) -> None:
+        """Bind the networks to this scene and condition (grid features encoded once)."""
+        key = np.asarray(condition, dtype=float).tobytes()
+        if key != self._bound_key:
+            self._bound = LatentModels(self.models, self.occupancy, self.sdf, condition)
+            self._bound_key = key
+            self._buffer = np.zeros((0, self.scenario.latent_dim))
+
+    # ------------------------------------------------------------------ sampling and steps
+    def _random_z(self, rng: np.random.Generator) -> np.ndarray:
+        """RandomConfigZ: a prior sample the validity network accepts (batched refills)."""
+        for _ in range(20):
+            if len(self._buffer):
+                z, self._buffer = self._buffer[-1], self._buffer[:-1]
+                return z
+            z = rng.standard_normal((self.options.sample_batch, self.scenario.latent_dim))
+            self._buffer = z[self._bound.valid_probability(z) > self.options.validity_threshold]
+        return rng.standard_normal(self.scenario.latent_dim)  # the network accepts nothing: plain prior
+
+    def _extend_z(self, tree: LatentTree, u_target: np.ndarray) -> tuple[Extend, int]:
+        """ConstrainedExtendZ: one step of at most latent_step in Phi space, validity-net checked."""
+        i_near = tree.nearest_u(u_target)
+        diff = u_target - tree.u[i_near]
+        dist = float(np.linalg.norm(diff))
+        if dist < 1e-9:
+            return Extend.REACHED, i_near
+        step = self.options.latent_step
+        reached = dist <= step
+        u_new = u_target if reached else tree.u[i_near] + diff * (step / dist)
+        z_new = ndtri(np.clip(u_new, 1e-9, 1 - 1e-9))
+        if self._bound.valid_probability(z_new)[0] <= self.options.validity_threshold:
+            return Extend.TRAPPED, i_near
+        i_new = tree.add(z_new, i_near)
+        return (Extend.REACHED if reached else Extend.ADVANCED), i_new
+
+    def _project_checked(self, q_hat: np.ndarray, ctx: SearchContext) -> np.ndarray | None:
+        q, ok = ctx.project(q_hat)
+        return q if ok and ctx.checker.is_valid(q) else None
+
+    def _edge_ok(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> bool:
+        o = self.options
+        return motion_valid(ctx.checker, ctx.project, a, b, o.delta_rad, o.lam).valid
+
+    def _move_node_z(self, z: np.ndarray, ctx: SearchContext) -> tuple[np.ndarray | None, np.ndarray]:
+        """MoveNodeZ (Algorithm 3): gradient ascent on the predicted distance, checked exactly."""
+        ctx.stats.moved_waypoints += 1
+        for _ in range(self.options.n_max):
+            z = z + self.options.gamma * self._bound.distance_gradient(z)
+            q = self._project_checked(self._bound.decode(z)[0], ctx)
+            if q is not None:
+                ctx.stats.moves_succeeded += 1
+                return q, z
+        return None, z
+
+    def _extend_q(self, tree: LatentTree, i_from: int, q_target: np.ndarray, ctx: SearchContext) -> tuple[Extend, int]:
+        """ConstrainedExtendQ / LatentJump: configuration-space steps (projected, checked, encoded)."""
+        i, status = i_from, Extend.TRAPPED
+        for _ in range(100):
+            if ctx.expired():
+                break
+            q_old = tree.q[i]
+            diff = q_target - q_old
+            dist = float(np.linalg.norm(diff))
+            if dist < 1e-6:
+                return Extend.REACHED, i
+            last = dist <= self.options.q_step_rad
+            q_new = q_target if last else q_old + diff * (self.options.q_step_rad / dist)
+            if not last:
+                q_new, ok = ctx.project(q_new)
+                if not ok or np.linalg.norm(q_target - q_new) >= dist:
+                    break
+            if not self._edge_ok(q_old, q_new, ctx):
+                break
+            i = tree.add(self._bound.encode(q_new)[0], i, q_new, edge_ok=True)
+            status = Extend.ADVANCED
+            if last:
+                return Extend.REACHED, i
+        return status, i
+
+    # --------------------------------------------------------------------- path checking
+    def _interpolate_q(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> list[np.ndarray] | None:
+        """InterpolateQ: projected linear interpolants between a and b (b excluded)."""
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / self.options.interpolate_step_rad)))
+        out = []
+        for t in np.arange(1, n) / n:
+            q, ok = ctx.project(a + t * (b - a))
+            if not ok:
+                return None
+            out.append(q)
+        return out
+
+    def _repair_edge(self, tree: LatentTree, i_parent: int, i: int, ctx: SearchContext) -> bool:
+        """LPO of an invalid edge parent -> i (Algorithm 2, lines 8-13): interpolate, move, check."""
+        points = self._interpolate_q(tree.q[i_parent], tree.q[i], ctx)
+        if points is None:
+            return False
+        chain, prev = [], tree.q[i_parent]
+        for q_j in points:
+            if ctx.checker.is_valid(q_j):
+                q_move, z_move = q_j, self._bound.encode(q_j)[0]
+            else:
+                q_move, z_move = self._move_node_z(self._bound.encode(q_j)[0], ctx)
+                if q_move is None:
+                    return False
+            if not self._edge_ok(prev, q_move, ctx):
+                return False
+            chain.append((z_move, q_move))
+            prev = q_move
+        if not self._edge_ok(prev, tree.q[i], ctx):
+            return False
+        parent = i_parent
+        for z_move, q_move in chain:
+            parent = tree.add(z_move, parent, q_move, edge_ok=True)
+        tree.parent[i] = parent
+        tree.edge_ok[i] = True
+        return True
+
+    def _check_path(self, tree: LatentTree, i_end: int, lpo: bool, ctx: SearchContext) -> int | None:
+        """CheckPathValid (Algorithm 2) on the path root -> i_end; returns None when valid, else
+        the index of the node whose branch was deleted."""
+        for i in tree.path_to(i_end)[1:]:
+            if ctx.expired():
+                return -1
+            if np.isnan(tree.q[i, 0]):
+                q = self._project_checked(self._bound.decode(tree.z[i])[0], ctx)
+                if q is None and lpo:
+                    q, z = self._move_node_z(tree.z[i], ctx)
+                    if q is not None:
+                        tree.set_z(i, z)
+                if q is None:
+                    tree.delete_branch(i)
+                    return i
+                tree.q[i] = q
+            if not tree.edge_ok[i]:
+                p = int(tree.parent[i])
+                if self._edge_ok(tree.q[p], tree.q[i], ctx):
+                    tree.edge_ok[i] = True
+                elif not (lpo and self._repair_edge(tree, p, i, ctx)):
+                    tree.delete_branch(i)
+                    return i
+        return None
+
+    def _timed_check(self, tree, i_end, lpo, ctx) -> int | None:
+        import time
+
+        t0 = time.perf_counter()
+        try:
+            return self._check_path(tree, i_end, lpo, ctx)
+        finally:
+            ctx.stats.check_time_s += time.perf_counter() - t0
+
+    # ---------------------------------------------------------------------------- search
+    def _search(self, ctx: SearchContext) -> SearchOutcome:
+        o, rng, bound = self.options, ctx.rng, self._bound
+        z_start, z_goal = bound.encode(np.stack([ctx.start, ctx.goal]))
+        t_a, t_b = LatentTree(z_start, ctx.start), LatentTree(z_goal, ctx.goal)
+        a_is_start, reached_events = True, 0
+
+        def outcome(path: np.ndarray, message: str) -> SearchOutcome:
+            ctx.stats.tree_sizes = (t_a.size, t_b.size) if a_is_start else (t_b.size, t_a.size)
+            return SearchOutcome(path, message)
+
+        while not ctx.expired():
+            ctx.stats.iterations += 1
+            if rng.random() < o.goal_bias:
+                u_rand = t_b.u[0]
+            else:
+                u_rand = ndtr(self._random_z(rng))
+            res, i_a = self._extend_z(t_a, u_rand)
+            if res is not Extend.TRAPPED:
+                res, i_b = self._extend_z(t_b, t_a.u[i_a])
+                while res is Extend.ADVANCED and not ctx.expired():
+                    res, i_b = self._extend_z(t_b, t_a.u[i_a])
+                if res is Extend.REACHED:
+                    reached_events += 1
+                    lpo = o.interval > 0 and reached_events % o.interval == 0
+                    connected = True
+                    for tree, other, i_end in ((t_a, t_b, i_a), (t_b, t_a, i_b)):
+                        bad = self._timed_check(tree, i_end, lpo, ctx)
+                        if bad is None:
+                            continue
+                        connected = False
+                        ctx.stats.replans += 1
+                        if bad < 0:
+                            break
+                        i_last = int(tree.parent[bad])  # GetLastValid
+                        j = other.nearest_checked_q(tree.q[i_last])
+                        jump, i_new = self._extend_q(tree, i_last, other.q[j], ctx)  # LatentJump
+                        if jump is Extend.REACHED and self._timed_check(other, j, lpo, ctx) is None:
+                            path = _join(tree.q[tree.path_to(i_new)], other.q[other.path_to(j)][::-1])
+                            start_side = tree is t_a if a_is_start else tree is t_b
+                            return outcome(path if start_side else path[::-1], "LatentJump connected the trees")
+                        break
+                    if connected:
+                        path = _join(t_a.q[t_a.path_to(i_a)], t_b.q[t_b.path_to(i_b)][::-1])
+                        return outcome(path if a_is_start else path[::-1],
+                                       f"trees connected after {ctx.stats.iterations} iterations")
+            if rng.random() < o.p_q:  # ConstrainedExtendQ towards a random configuration
+                q_rand = self.robot.random_configurations(rng, 1)[0]
+                self._extend_q(t_a, t_a.nearest_checked_q(q_rand), ctx.project(q_rand)[0], ctx)
+            t_a, t_b, a_is_start = t_b, t_a, not a_is_start
+        return outcome(None, "time limit")
+
+
+@register_planner
+class LCBiRRTLPO(LCBiRRT):
+    """LCBiRRT with local path optimisation every ``interval``-th Reached event (default 5)."""
+
+    name = "lcbirrt_lpo"
+
+    def __init__(self, scenario, boxes=(), options: LCBiRRTOptions | None = None, models=None, occupancy=None, sdf=None):
+        options = options or LCBiRRTOptions(interval=5)
+        super().__init__(scenario, boxes, options, models, occupancy, sdf)
