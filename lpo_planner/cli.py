@@ -106,6 +106,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg.cvae.steps, cfg.cvae.warmup_steps, cfg.cvae.val_every = 2000, 500, 250
         cfg.validity.steps = cfg.distance.steps = 300
         cfg.validity.val_every = cfg.distance.val_every = 100
+    for attr, section in (("cvae_steps", cfg.cvae), ("validity_steps", cfg.validity), ("distance_steps", cfg.distance)):
+        if getattr(args, attr) is not None:
+            section.steps = getattr(args, attr)
+    if args.cvae_steps is not None:
+        cfg.cvae.warmup_steps = min(cfg.cvae.warmup_steps, args.cvae_steps // 3)
     only = tuple(args.only) if args.only else NETWORKS
     card = train_scenario(scenario, data, Path(args.out), only, cfg)
     print(json.dumps({k: v.get("held_out") for k, v in card["networks"].items()}, indent=2, default=float))
@@ -217,6 +222,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="processes for validity labels")
     p.add_argument("--device", default="auto", help="auto (CUDA when available), cpu or cuda")
     p.add_argument("--quick", action="store_true", help="short schedules, to check the pipeline")
+    p.add_argument("--cvae-steps", type=int, help="CVAE optimiser steps (default 30000)")
+    p.add_argument("--validity-steps", type=int, help="validity network steps (default 3000)")
+    p.add_argument("--distance-steps", type=int, help="distance network steps (default 4000)")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads (default 1: on a busy 2-core machine more threads run several times slower)")
     p.set_defaults(func=cmd_train)

@@ -104,24 +104,48 @@ def _clutter_region(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return np.array([0.2, -0.6, 0.1]), np.array([0.8, 0.6, 1.0])
 
 
+def _held_point_constraint(scenario: Scenario, c: np.ndarray, target: np.ndarray) -> StackedConstraint:
+    """The scenario's constraint (level tray for both dual-arm scenarios) plus the held point
+    (hand TCP, or tray centre) at ``target``."""
+    robot = scenario.robot
+    if scenario.dual_arm:
+        point = PointPositionConstraint(robot, robot.ee_frames[0], target, tray_placement(c).translation)
+        return StackedConstraint([ClosedChainLevelConstraint(robot), point])
+    return StackedConstraint([scenario.constraint, PointPositionConstraint(robot, robot.ee_frames[0], target)])
+
+
+def held_point(scenario: Scenario, q: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """World position of the held point (hand TCP, or tray centre) at q, metres."""
+    pose = scenario.robot.frame_pose(q, scenario.robot.ee_frames[0])
+    return pose * tray_placement(c).translation if scenario.dual_arm else pose.translation
+
+
 def sample_endpoint(
     scenario: Scenario, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, checker: CollisionChecker,
-    rng: np.random.Generator, tries: int = 200,
+    rng: np.random.Generator, tries: int = 200, near: np.ndarray | None = None, continuation_steps: int = 10,
 ) -> np.ndarray | None:
     """A collision-free configuration on the manifold whose held point lies in [lo, hi].
 
     The held point is the hand TCP (single arm) or the tray centre (dual arm, with the tray
-    level in both dual-arm scenarios). Returns None when ``tries`` random starts all fail.
+    level in both dual-arm scenarios). Projections start from uniform random configurations;
+    with ``near``, the held point is instead walked from its position at ``near`` to the target
+    in ``continuation_steps`` projections, each from the last (numerical continuation), which
+    keeps the arms in the inverse-kinematics branch of ``near``. Returns None when ``tries``
+    attempts all fail.
     """
     robot = scenario.robot
     for _ in range(tries):
         target = rng.uniform(lo, hi)
-        if scenario.dual_arm:
-            point = PointPositionConstraint(robot, robot.ee_frames[0], target, tray_placement(c).translation)
-            con = StackedConstraint([ClosedChainLevelConstraint(robot), point])
+        if near is None:
+            res = project(_held_point_constraint(scenario, c, target), robot.random_configurations(rng, 1)[0], c,
+                          validate=False)
         else:
-            con = StackedConstraint([scenario.constraint, PointPositionConstraint(robot, robot.ee_frames[0], target)])
-        res = project(con, robot.random_configurations(rng, 1)[0], c, validate=False)
+            origin, q = held_point(scenario, near, c), near
+            for t in np.arange(1, continuation_steps + 1) / continuation_steps:
+                res = project(_held_point_constraint(scenario, c, origin + t * (target - origin)), q, c, validate=False)
+                if not res.converged:
+                    break
+                q = res.q
         if res.converged and checker.is_valid(res.q):
             return res.q
     return None
@@ -148,7 +172,10 @@ def make_problem(scenario: Scenario, seed: int, max_attempts: int = 20) -> Probl
              if scenario.condition_dim else scenario.constraint.default_condition.copy())
         free = scenario.collision_checker(c)
         start = sample_endpoint(scenario, c, s_lo, s_hi, free, rng)
-        goal = sample_endpoint(scenario, c, g_lo, g_hi, free, rng) if start is not None else None
+        # Dual arm: the goal is projected from the start, so both lie in one inverse-kinematics
+        # branch (from independent random starts about half the pairs were disconnected).
+        near = start if scenario.dual_arm else None
+        goal = sample_endpoint(scenario, c, g_lo, g_hi, free, rng, near=near) if start is not None else None
         if start is None or goal is None:
             continue
         boxes: list[Box] = []

@@ -294,6 +294,8 @@ def test_bad_inputs_raise_value_error(dual_scene) -> None:
 
 
 def test_sdf_timings_rows() -> None:
-    rows = sdf_timings(n_configs=20, n_spheres=10, n_points_per_config=10, repeats=1)
+    threads = torch.get_num_threads()
+    rows = sdf_timings(n_configs=20, n_spheres=10, n_points_per_config=10, repeats=1, torch_threads=1)
+    assert torch.get_num_threads() == threads
     assert len(rows) == 7
     assert all(isinstance(name, str) and np.isfinite(t) and t > 0.0 for name, t in rows)

@@ -43,12 +43,30 @@ def sdf_timings(
     n_points_per_config: int = 60,  # points per configuration for the plain lookup
     repeats: int = 20,  # timed calls per row; the median is reported
     seed: int = 0,
+    torch_threads: int | None = None,  # torch intra-op threads for the run (None: leave as set)
 ) -> list[tuple[str, float]]:
     """Median seconds per call of each step, on the dual-arm grid (32^3, 3.125 cm cells).
+
+    On a 2-core machine whose other core is busy, torch's default 2 intra-op threads stall
+    (measured: 50-140 ms instead of 5-10 ms); ``torch_threads=1`` avoids that. The previous
+    thread count is restored afterwards.
 
     Returns:
         ``(name, median seconds)`` rows, in pipeline order.
     """
+    previous_threads = torch.get_num_threads()
+    if torch_threads is not None:
+        torch.set_num_threads(torch_threads)
+    try:
+        return _timings(n_configs, n_spheres, n_points_per_config, repeats, seed)
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _timings(
+    n_configs: int, n_spheres: int, n_points_per_config: int, repeats: int, seed: int
+) -> list[tuple[str, float]]:
+    """The rows of ``sdf_timings`` (see there)."""
     rng = np.random.default_rng(seed)
     spec = GridSpec.from_extents([0.0, -0.5, 0.5], [1.0, 0.5, 1.5], cells=32)
     boxes = random_box_scene(spec, 3, rng)
@@ -83,5 +101,5 @@ def sdf_timings(
 
 
 if __name__ == "__main__":
-    for name, seconds in sdf_timings():
+    for name, seconds in sdf_timings(torch_threads=1):
         print(f"{name:55s} {seconds * 1e3:8.2f} ms")

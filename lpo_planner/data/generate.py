@@ -53,8 +53,15 @@ from ..sdf import SignedDistanceField
 
 TOLERANCE = 1e-4
 """Projection tolerance on ||h(q, c)|| (m and rad mixed, as the reference)."""
-MAX_ITERATIONS = 500
-"""Newton steps per projection in data generation (reference)."""
+MAX_ITERATIONS_BY_SCENARIO = {"panda_orientation": 500, "panda_dual": 500, "panda_dual_orientation": 100}
+"""Newton steps per projection in data generation: the reference's 500, except for the 8-row
+constraint, where failing projections running to 500 steps made generation about 3x slower
+(24 ms per manifold sample) for a few percent more converged starts; 100 steps converge 80 %."""
+
+
+def max_iterations(scenario_name: str) -> int:
+    """Newton step cap of data generation for a scenario."""
+    return MAX_ITERATIONS_BY_SCENARIO.get(scenario_name, 500)
 SAMPLES_PER_CONDITION = 10
 """Manifold samples drawn per random condition (reference)."""
 CONDITIONS_PER_CHUNK = 10
@@ -266,7 +273,7 @@ def self_collision_checker(scenario: Scenario, c: np.ndarray) -> CollisionChecke
 
 def _project(scenario: Scenario, q0: np.ndarray, c: np.ndarray) -> np.ndarray | None:
     """The projection of q0 (paper eq. 1) when it converges inside the joint limits, else None."""
-    res = project(scenario.constraint, q0, c, tolerance=TOLERANCE, max_iterations=MAX_ITERATIONS, validate=False)
+    res = project(scenario.constraint, q0, c, tolerance=TOLERANCE, max_iterations=max_iterations(scenario.name), validate=False)
     if res.converged and scenario.robot.within_limits(res.q):
         return res.q
     return None
@@ -661,7 +668,7 @@ def generate(config: GenerateConfig) -> GenerateResult:
                     "format_version": np.int64(FORMAT_VERSION), "q": q, "c": c,
                     "scenario": np.str_(config.scenario), "seed": np.int64(config.seed),
                     "size": np.int64(config.size), "samples_per_condition": np.int64(SAMPLES_PER_CONDITION),
-                    "tolerance": np.float64(TOLERANCE), "max_iterations": np.int64(MAX_ITERATIONS),
+                    "tolerance": np.float64(TOLERANCE), "max_iterations": np.int64(max_iterations(config.scenario)),
                     "attempts": np.int64(manifold_counts["attempts"]),
                     "redrawn_conditions": np.int64(manifold_counts["redrawn_conditions"]),
                 })
@@ -703,7 +710,7 @@ def generate(config: GenerateConfig) -> GenerateResult:
         "code_version": code_version(),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
         "tolerance": TOLERANCE,
-        "max_iterations": MAX_ITERATIONS,
+        "max_iterations": max_iterations(config.scenario),
         "samples_per_condition": SAMPLES_PER_CONDITION,
         "scene_seeds": {"train": [train_scene_seed(0, config.seed), train_scene_seed(config.scenes - 1, config.seed)],
                         "test": [test_scene_seed(0, config.seed), test_scene_seed(config.test_scenes - 1, config.seed)]},

@@ -121,7 +121,8 @@ class LatentTree:
         self.z[i], self.u[i] = z, ndtr(z)
 
     def nearest_u(self, u: np.ndarray) -> int:
-        d = np.sum((self.u[: self.n] - u) ** 2, axis=1)
+        diff = self.u[: self.n] - u
+        d = np.einsum("ij,ij->i", diff, diff)
         d[~self.alive[: self.n]] = np.inf
         return int(np.argmin(d))
 
@@ -155,6 +156,33 @@ class LatentTree:
         return int(self.alive[: self.n].sum())
 
 
+class _NumpyHead:
+    """The validity head as numpy matrices, for one-sample queries (a torch call costs ~0.5 ms
+    of overhead for a 4-layer MLP; this costs ~20 us). The constant part of the input, the scaled
+    condition and the grid features, is folded into the first layer's bias."""
+
+    def __init__(self, net, features: torch.Tensor, c: torch.Tensor) -> None:
+        layers = [m for m in net.head if isinstance(m, torch.nn.Linear)]
+        acts = [m for m in net.head if not isinstance(m, torch.nn.Linear)]
+        self.slope = float(getattr(acts[0], "negative_slope", 0.0)) if acts else 0.0
+        dz = net.latent_dim
+        cn = net.c_norm(c[0]) if net.c_norm is not None else c[0]
+        const = torch.cat([cn, features]).double().numpy()
+        w0 = layers[0].weight.detach().double().numpy()
+        self.w = [w0[:, :dz]] + [l.weight.detach().double().numpy() for l in layers[1:]]
+        self.b = [layers[0].bias.detach().double().numpy() + w0[:, dz:] @ const] + [
+            l.bias.detach().double().numpy() for l in layers[1:]]
+
+    def logit(self, z: np.ndarray) -> np.ndarray:
+        """z (n, dz) -> logits (n,)."""
+        h = z
+        for k, (w, b) in enumerate(zip(self.w, self.b)):
+            h = h @ w.T + b
+            if k < len(self.w) - 1:
+                h = np.where(h > 0, h, self.slope * h)
+        return h[:, 0]
+
+
 class LatentModels:
     """The networks bound to one scene and condition: encode, decode, validity, distance gradient."""
 
@@ -163,8 +191,9 @@ class LatentModels:
         self.c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
         with torch.no_grad():
             self.v_feat = self.validity.encode(torch.as_tensor(occupancy[None], dtype=torch.float32))[0]
-            self.d_feat = (self.distance.encode(torch.as_tensor(sdf.values_m[None], dtype=torch.float32))[0]
+            self.d_feat = (self.distance.encode(torch.as_tensor(np.array(sdf.values_m[None]), dtype=torch.float32))[0]
                            if self.distance is not None else None)
+            self._head = _NumpyHead(self.validity, self.v_feat, self.c)
 
     def _c(self, n: int) -> torch.Tensor:
         return self.c.expand(n, -1)
@@ -182,9 +211,8 @@ class LatentModels:
             return self.cvae.decode(torch.as_tensor(z, dtype=torch.float32), self._c(len(z))).double().numpy()
 
     def valid_probability(self, z: np.ndarray) -> np.ndarray:
-        z = np.atleast_2d(z)
-        with torch.no_grad():
-            return self.validity.probability(self.v_feat, torch.as_tensor(z, dtype=torch.float32), self._c(len(z))).numpy()
+        """V(z_V, c, z) for z (n, dz) -> (n,) probabilities (numpy head)."""
+        return 1.0 / (1.0 + np.exp(-self._head.logit(np.atleast_2d(z))))
 
     def distance_gradient(self, z: np.ndarray) -> np.ndarray:
         """grad_z P(z_S, c, z), (dz,) (paper eq. 2)."""
