@@ -1,0 +1,93 @@
+"""The learned planners with the shipped panda_orientation models: LCBiRRT(-LPO) plans
+committed problems, MoveNodeZ moves a colliding latent waypoint out of collision, and LPO
+repairs a latent path that plain LCBiRRT must replan."""
+
+import copy
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lpo_planner.networks.bundle import load_models
+from lpo_planner.planning import PlanStatus, densify, make_planner
+from lpo_planner.planning.base import SearchContext
+from lpo_planner.planning.lcbirrt import LatentTree
+from lpo_planner.problems import load_problem
+from lpo_planner.scenarios import load_scenario
+
+from path_checks import independent_check
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+
+
+@pytest.fixture(scope="module")
+def setup():
+    scenario = load_scenario("panda_orientation")
+    return scenario, load_models(MODELS / "panda_orientation", scenario)
+
+
+def _planner(setup, k, name="lcbirrt_lpo"):
+    scenario, models = setup
+    problem = load_problem(scenario, k)
+    planner = make_planner(name, scenario, problem.scene.boxes, models=models,
+                           occupancy=problem.scene.occupancy, sdf=problem.scene.sdf)
+    return problem, planner
+
+
+def _context(planner, problem):
+    return SearchContext(problem.start, problem.goal, problem.condition, planner.checker_for(problem.condition),
+                         planner.projection_for(problem.condition), np.random.default_rng(0), time.perf_counter() + 60)
+
+
+def _straight_latent_chain(planner, problem, n):
+    """A latent tree from the start: n nodes on the straight line to E(goal), the last the goal."""
+    z_start, z_goal = planner._bound.encode(np.stack([problem.start, problem.goal]))
+    tree, prev = LatentTree(z_start, problem.start), 0
+    for a in np.linspace(0, 1, n + 1)[1:]:
+        prev = tree.add(z_start + (z_goal - z_start) * a, prev)
+    tree.q[prev] = problem.goal
+    return tree, prev
+
+
+@pytest.mark.parametrize("name", ["lcbirrt_lpo", "lcbirrt"])
+def test_learned_planner_solves_a_committed_problem(setup, name):
+    scenario, _ = setup
+    problem, planner = _planner(setup, 3, name)
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert result.status is PlanStatus.SOLVED, result.message
+    independent_check(scenario, problem, result.path)
+    assert result.trajectory is not None and np.all(np.diff(result.trajectory.times_s) > 0)
+
+
+def test_move_node_z_moves_a_colliding_waypoint_out_of_collision(setup):
+    scenario, _ = setup
+    problem, planner = _planner(setup, 0)
+    planner.prepare(problem.condition)
+    ctx = _context(planner, problem)
+    tree, _ = _straight_latent_chain(planner, problem, 4)
+    z = tree.z[1]
+    fresh = scenario.collision_checker(problem.condition, list(problem.scene.boxes))
+    q_before, ok = ctx.project(planner._bound.decode(z)[0])
+    assert ok and not fresh.is_valid(q_before)  # the fixed case: the waypoint collides as it is
+    q_moved, z_moved = planner._move_node_z(z, ctx)
+    assert q_moved is not None and fresh.is_valid(q_moved)
+    assert np.linalg.norm(scenario.constraint.value(q_moved, problem.condition)) <= 1e-4
+    assert ctx.stats.moves_succeeded == 1 and not np.allclose(z_moved, z)
+
+
+def test_lpo_repairs_a_path_that_plain_lcbirrt_replans(setup):
+    scenario, _ = setup
+    problem, planner = _planner(setup, 1)
+    planner.prepare(problem.condition)
+    tree, end = _straight_latent_chain(planner, problem, 6)
+    plain_tree = copy.deepcopy(tree)
+    plain = _context(planner, problem)
+    assert planner._check_path(plain_tree, end, False, plain) is not None  # plain check deletes a branch
+    lpo = _context(planner, problem)
+    assert planner._check_path(tree, end, True, lpo) is None  # LPO repairs the whole path
+    assert lpo.stats.moves_succeeded > 0
+    path = tree.q[tree.path_to(end)]
+    dense = densify(lpo.project, path, planner.options.delta_rad, planner.options.lam)
+    assert dense
+    independent_check(scenario, problem, dense.path)
