@@ -150,9 +150,8 @@ def evaluate_shipped(scenario: Scenario, model_dir: Path, data_dir: Path | None 
         q, c = load_manifold(data_dir / "manifold.npz")
         scenes = load_scene_set(data_dir, "test", n_scenes)
         cfg = TrainConfig(workers=workers, progress=False)
-        rows = _validity_labels(scenario, models.cvae, {"hidden": list(models.cvae.encoder.layers[0].out_features
-                                                                      for _ in models.cvae.encoder.layers)},
-                                scenes, Path(tmp), "test", cfg)
+        cvae_cfg = {"hidden": [layer.out_features for layer in models.cvae.encoder.layers]}
+        rows = _validity_labels(scenario, models.cvae, cvae_cfg, scenes, Path(tmp), "test", cfg)
         logits = torch.cat(predict(models.validity, _samples(scenes.occupancy, rows))).numpy()
         return {
             "scenario": scenario.name,

@@ -1,0 +1,27 @@
+"""The shipped models load and, on a small freshly generated held-out set, score within a
+margin of their model card (random or swapped weights fail this)."""
+
+from pathlib import Path
+
+import pytest
+
+from lpo_planner.scenarios import load_scenario
+from lpo_planner.training.pipeline import evaluate_shipped
+from lpo_planner.networks.bundle import load_models
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+SHIPPED = ["panda_orientation"]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_models_score_like_their_card(name):
+    scenario = load_scenario(name)
+    card = load_models(MODELS / name, scenario).card
+    held = {k: v["held_out"] for k, v in card["networks"].items()}
+    # base seed 7: scenes 7_500_000 + i, never used in training (base seed 0)
+    got = evaluate_shipped(scenario, MODELS / name, n_scenes=3, seed=7)
+    print(name, got)
+    assert got["cvae"]["prior_projection_rate"] >= held["cvae"]["prior_projection_rate"] - 0.05
+    assert got["validity"]["accuracy"] >= held["validity"]["accuracy"] - 0.1
+    assert got["distance"]["mae_m"] <= held["distance"]["mae_m"] + 0.02
+    assert got["distance"]["sign_agreement"] >= held["distance"]["sign_agreement"] - 0.1
