@@ -71,10 +71,44 @@ def demo_scenario(name: str, seed: int) -> None:
     print(f"   done in {time.perf_counter() - t0:.1f} s")
 
 
+def demo_planning(seed: int) -> None:
+    """Plan committed benchmark problems with the planners that exist, verified."""
+    from pathlib import Path
+
+    from .networks.bundle import ModelError, load_models
+    from .planning import make_planner
+    from .problems import load_problem
+
+    models_root = Path(__file__).resolve().parents[1] / "models"
+    print("\n== planning committed benchmark problems (30 s limit, every path verified by Coal)")
+    for name, k in (("panda_orientation", 3), ("panda_dual", 0)):
+        s = load_scenario(name)
+        problem = load_problem(s, k)
+        planners = ["cbirrt2"]
+        try:
+            models = load_models(models_root / name, s)
+            planners += ["lcbirrt", "lcbirrt_lpo"]
+        except ModelError as exc:
+            models = None
+            print(f"   {name}: learned planners skipped, no shipped models ({exc})")
+        for planner_name in planners:
+            kwargs = {} if planner_name == "cbirrt2" else dict(
+                models=models, occupancy=problem.scene.occupancy, sdf=problem.scene.sdf)
+            planner = make_planner(planner_name, s, problem.scene.boxes, **kwargs)
+            r = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30.0, seed=seed)
+            line = (f"   {name} problem {k}, {planner_name:12s}: {r.status.name:9s} planning {r.planning_time_s:6.2f} s "
+                    f"(search {r.search_time_s:.2f}, check {r.check_time_s:.2f})")
+            if r.success:
+                line += (f", {len(r.path)} waypoints, {r.path_length_rad:.2f} rad, "
+                         f"trajectory {r.trajectory.times_s[-1]:.2f} s, replans {r.replans}, moved {r.moved_waypoints}")
+            print(line)
+
+
 def run_demo(seed: int = 0) -> int:
-    """Run every scenario's walk-through; returns the process exit code."""
-    print("lpo_planner demo: the non-learned core (robots, constraints, Coal, SDF) in the paper's three scenarios.")
-    print("Planners, trained models and the ROS node are not built yet; this shows what exists, measured live.")
+    """Run every scenario's walk-through, then plan; returns the process exit code."""
+    print("lpo_planner demo: the core (robots, constraints, Coal, SDF) in the paper's three scenarios, then planning.")
+    print("The ROS node is not built yet; this shows what exists, measured live.")
     for name in SCENARIO_NAMES:
         demo_scenario(name, seed)
+    demo_planning(seed)
     return 0
