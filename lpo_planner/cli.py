@@ -29,8 +29,11 @@ def cmd_bench_core(args: argparse.Namespace) -> int:
     from .bench.collision_speed import collision_timings
     from .bench.core_speed import core_timings
     from .bench.sdf_speed import sdf_timings
+    import torch
+
     from .bench.timing import machine_description
 
+    torch.set_num_threads(1)  # two threads on a busy 2-core machine run several times slower
     print(f"machine: {machine_description()}")
     _print_rows("kinematics, constraints, projection", core_timings())
     _print_rows("collision (Coal)", collision_timings())

@@ -24,34 +24,17 @@ from lpo_planner.planning import (
 )
 from lpo_planner.problems import load_problem
 from lpo_planner.scenarios import load_scenario
+from path_checks import MAX_STEP_RAD, independent_check
 
 # Easy committed problems (CBiRRT2 solves each within about 1 s here with seed 0; the measured
 # rates over problems 0-9 are in the planners' report). Generous limits keep the test robust.
 EASY = {"panda_orientation": (0, 3), "panda_dual": (0, 1), "panda_dual_orientation": (0,)}
 TIME_LIMIT_S = 30.0
-MAX_STEP_RAD = 0.05 * 1.1
 
 
 @pytest.fixture(scope="module")
 def scenarios():
     return {name: load_scenario(name) for name in EASY}
-
-
-def independent_check(scenario, problem, path):
-    """Re-verify a path without the planner's verification code."""
-    robot, con, c = scenario.robot, scenario.constraint, problem.condition
-    path = np.asarray(path)
-    assert path.ndim == 2 and path.shape[1] == robot.nq and len(path) >= 2
-    assert np.array_equal(path[0], problem.start) and np.array_equal(path[-1], problem.goal)
-    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    assert steps.max() <= MAX_STEP_RAD + 1e-12, f"largest step {steps.max():.4f} rad"
-    residuals = np.array([np.linalg.norm(con.value(q, c)) for q in path])
-    assert residuals.max() <= 1e-3, f"largest ||h|| {residuals.max():.2e}"
-    assert np.all(path >= robot.lower_rad - 1e-9) and np.all(path <= robot.upper_rad + 1e-9)
-    fresh = scenario.collision_checker(c, list(problem.scene.boxes))
-    assert all(fresh.is_valid(q) for q in path)
-    for q in path[::10]:
-        assert fresh.colliding_pairs(q) == []  # exhaustive pair loop, no broad phase
 
 
 @pytest.mark.parametrize("name,index", [(n, k) for n, ks in EASY.items() for k in ks])

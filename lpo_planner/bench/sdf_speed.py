@@ -16,17 +16,12 @@ from lpo_planner.geometry import Box, GridSpec
 from lpo_planner.grid import voxelize_boxes
 from lpo_planner.sdf import SignedDistanceField
 
+from .timing import median_time_s
+
 
 def median_seconds(fn: Callable[[], object], repeats: int = 20, warmup: int = 2) -> float:
     """Median wall time of ``fn()`` over ``repeats`` calls after ``warmup`` calls, seconds."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
+    return median_time_s(fn, repeats, warmup)
 
 
 def random_box_scene(spec: GridSpec, n_boxes: int, rng: np.random.Generator) -> list[Box]:
