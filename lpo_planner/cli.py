@@ -112,6 +112,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     for attr, section in (("cvae_steps", cfg.cvae), ("validity_steps", cfg.validity), ("distance_steps", cfg.distance)):
         if getattr(args, attr) is not None:
             section.steps = getattr(args, attr)
+    for attr, section in (("validity_features", cfg.validity), ("distance_features", cfg.distance)):
+        if getattr(args, attr) is not None:
+            section.features = getattr(args, attr)
+    if args.cvae_beta is not None:
+        cfg.cvae.beta_max = args.cvae_beta
+    if args.encoder is not None:
+        cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.cvae_steps is not None:
         cfg.cvae.warmup_steps = min(cfg.cvae.warmup_steps, args.cvae_steps // 3)
     only = tuple(args.only) if args.only else NETWORKS
@@ -228,6 +235,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cvae-steps", type=int, help="CVAE optimiser steps (default 30000)")
     p.add_argument("--validity-steps", type=int, help="validity network steps (default 3000)")
     p.add_argument("--distance-steps", type=int, help="distance network steps (default 4000)")
+    p.add_argument("--cvae-beta", type=float, help="KL weight before the z_dim/x_dim scaling (default 0.1, the reference's)")
+    p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
+    p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
+    p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads (default 1: on a busy 2-core machine more threads run several times slower)")
     p.set_defaults(func=cmd_train)
