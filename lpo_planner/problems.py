@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .geometry import Box
-from .scenarios import SCENARIO_NAMES, Scenario, load_scenario
+from .scenarios import SCENARIO_NAMES, Scenario
 from .scene import Problem, build_scene, make_problem
 
 BENCHMARK_SEED_BASE = 500_000

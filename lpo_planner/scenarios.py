@@ -21,7 +21,8 @@ import numpy as np
 import torch
 
 from .collision import AttachedObject, CollisionChecker, held_cylinder, tray
-from .constraints import ClosedChainConstraint, ClosedChainLevelConstraint, Constraint, OrientationConstraint
+from .constraints import (ClosedChainConstraint, ClosedChainLevelConstraint, Constraint, OrientationConstraint,
+                          tray_placement, tray_size_m)
 from .envelope import SphereEnvelope, box_sphere_grid, cylinder_spheres
 from .geometry import Box, GridSpec
 from .robot import RobotModel, load_dual_panda, load_panda
@@ -102,8 +103,6 @@ class Scenario:
         conditions = np.atleast_2d(np.asarray(conditions, dtype=float))
         batch = conditions.shape[0]
         if self.dual_arm:
-            from .constraints import tray_placement, tray_size_m
-
             sizes = np.stack([tray_size_m(c) for c in conditions])
             local, radii = box_sphere_grid(sizes)
             out = np.empty_like(local)

@@ -24,7 +24,7 @@ from lpo_planner.planning import (
 )
 from lpo_planner.problems import load_problem
 from lpo_planner.scenarios import load_scenario
-from path_checks import MAX_STEP_RAD, independent_check
+from path_checks import independent_check
 
 # Easy committed problems (CBiRRT2 solves each within about 1 s here with seed 0; the measured
 # rates over problems 0-9 are in the planners' report). Generous limits keep the test robust.

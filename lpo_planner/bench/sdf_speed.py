@@ -6,7 +6,6 @@ of 1000 configurations x 120 spheres <= 10 ms in numpy and in torch.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np

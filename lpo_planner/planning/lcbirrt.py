@@ -33,15 +33,14 @@ other tree's node connects the trees at once.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 from scipy.special import ndtr, ndtri
 
-from ..collision import CollisionChecker
 from ..geodesic import motion_valid
-from ..geometry import Box
 from ..grid import voxelize_boxes
 from ..networks.bundle import ScenarioModels
 from ..scenarios import Scenario
@@ -398,9 +397,8 @@ class LCBiRRT(Planner):
                     return i
         return None
 
-    def _timed_check(self, tree, i_end, lpo, ctx) -> int | None:
-        import time
-
+    def _timed_check(self, tree: LatentTree, i_end: int, lpo: bool, ctx: SearchContext) -> int | None:
+        """``_check_path`` with its time added to the path-check time (the paper's Fig. 6 split)."""
         t0 = time.perf_counter()
         try:
             return self._check_path(tree, i_end, lpo, ctx)
