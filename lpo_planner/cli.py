@@ -114,6 +114,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     for attr, section in (("validity_features", cfg.validity), ("distance_features", cfg.distance)):
         if getattr(args, attr) is not None:
             section.features = getattr(args, attr)
+    if args.cvae_hidden is not None:
+        cfg.cvae.hidden = tuple(args.cvae_hidden)
     if args.cvae_beta is not None:
         cfg.cvae.beta_max = args.cvae_beta
     if args.encoder is not None:
@@ -234,6 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cvae-steps", type=int, help="CVAE optimiser steps (default 30000)")
     p.add_argument("--validity-steps", type=int, help="validity network steps (default 3000)")
     p.add_argument("--distance-steps", type=int, help="distance network steps (default 4000)")
+    p.add_argument("--cvae-hidden", type=int, nargs="+", help="CVAE hidden layer sizes (default 512 512)")
     p.add_argument("--cvae-beta", type=float, help="KL weight before the z_dim/x_dim scaling (default 0.1, the reference's)")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
     p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
