@@ -78,9 +78,9 @@ def test_move_node_z_moves_a_colliding_waypoint_out_of_collision(setup):
 
 def test_lpo_repairs_a_path_that_plain_lcbirrt_replans(setup):
     scenario, _ = setup
-    problem, planner = _planner(setup, 1)
+    problem, planner = _planner(setup, 0)
     planner.prepare(problem.condition)
-    tree, end = _straight_latent_chain(planner, problem, 6)
+    tree, end = _straight_latent_chain(planner, problem, 4)
     plain_tree = copy.deepcopy(tree)
     plain = _context(planner, problem)
     assert planner._check_path(plain_tree, end, False, plain) is not None  # plain check deletes a branch

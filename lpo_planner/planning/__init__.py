@@ -23,12 +23,12 @@ from .shortcut import ShortcutResult, shortcut_path
 from .timing import LimitCheck, TimedTrajectory, panda_acceleration_limits, time_parameterize
 from .verify import VerificationResult, densify, verify_path
 from .latent_sampling import LatentSampling  # registers "latent_sampling"
-from .lcbirrt import LCBiRRT, LCBiRRTLPO, LCBiRRTOptions  # registers "lcbirrt", "lcbirrt_lpo"
+from .lcbirrt import LCBiRRT, LCBiRRTLPO, LCBiRRTLPOOptions, LCBiRRTOptions  # registers "lcbirrt", "lcbirrt_lpo"
 
 __all__ = [
     "PLANNERS", "Planner", "PlannerOptions", "SearchContext", "SearchOutcome", "SearchStats", "make_planner",
     "register_planner", "CBiRRT2", "CBiRRT2Options", "PrecomputedGraph", "PrecomputedGraphOptions", "PlanResult",
     "PlanStatus", "path_length_rad", "ShortcutResult", "shortcut_path", "LimitCheck", "TimedTrajectory",
     "panda_acceleration_limits", "time_parameterize", "VerificationResult", "densify", "verify_path",
-    "LatentSampling", "LCBiRRT", "LCBiRRTLPO", "LCBiRRTOptions",
+    "LatentSampling", "LCBiRRT", "LCBiRRTLPO", "LCBiRRTOptions", "LCBiRRTLPOOptions",
 ]

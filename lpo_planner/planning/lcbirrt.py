@@ -24,10 +24,9 @@ CheckPathValid decodes, projects and checks each unchecked waypoint exactly (Coa
 unchecked edge by the discrete geodesic. Every ``interval``-th Reached event it runs local
 path optimisation (LPO): an invalid waypoint is moved by MoveNodeZ (z <- z + gamma grad_z P,
 at most N_max steps, stopping at the first exactly valid decode); an invalid edge is
-interpolated on the manifold (InterpolateQ), each interpolant encoded and, if invalid, moved,
-and the pieces checked. Otherwise (and always for plain LCBiRRT, ``interval`` = 0) the first
-invalid waypoint or edge deletes its branch. Small departures from the paper, for speed:
-an interpolant that is already valid is kept without moving it, and LatentJump reaching the
+interpolated on the manifold (InterpolateQ), each interpolant encoded and moved, and the
+pieces checked. Otherwise (and always for plain LCBiRRT, ``interval`` = 0) the first invalid
+waypoint or edge deletes its branch. One departure from the paper: LatentJump reaching the
 other tree's node connects the trees at once.
 """
 
@@ -353,12 +352,11 @@ class LCBiRRT(Planner):
             return False
         chain, prev = [], tree.q[i_parent]
         for q_j in points:
-            if ctx.checker.is_valid(q_j):
-                q_move, z_move = q_j, self._bound.encode(q_j)[0]
-            else:
-                q_move, z_move = self._move_node_z(self._bound.encode(q_j)[0], ctx)
-                if q_move is None:
-                    return False
+            # every interpolant is moved, valid or not (Algorithm 2): one gradient step pushes
+            # the whole local path away from the obstacle the edge ran into
+            q_move, z_move = self._move_node_z(self._bound.encode(q_j)[0], ctx)
+            if q_move is None:
+                return False
             if not self._edge_ok(prev, q_move, ctx):
                 return False
             chain.append((z_move, q_move))
@@ -458,12 +456,21 @@ class LCBiRRT(Planner):
         return outcome(None, "time limit")
 
 
+@dataclass
+class LCBiRRTLPOOptions(LCBiRRTOptions):
+    """LCBiRRT-LPO settings: LPO on every ``interval``-th Reached event (>= 1; default 5)."""
+
+    interval: int = 5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.interval < 1:
+            raise ValueError(f"lcbirrt_lpo needs interval >= 1 (use lcbirrt for no LPO), got {self.interval}")
+
+
 @register_planner
 class LCBiRRTLPO(LCBiRRT):
-    """LCBiRRT with local path optimisation every ``interval``-th Reached event (default 5)."""
+    """LCBiRRT with local path optimisation every ``interval``-th Reached event."""
 
     name = "lcbirrt_lpo"
-
-    def __init__(self, scenario, boxes=(), options: LCBiRRTOptions | None = None, models=None, occupancy=None, sdf=None):
-        options = options or LCBiRRTOptions(interval=5)
-        super().__init__(scenario, boxes, options, models, occupancy, sdf)
+    options_type = LCBiRRTLPOOptions
