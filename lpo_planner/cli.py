@@ -175,7 +175,7 @@ def _save_plan(path: str, result, scenario_name: str, problem: int) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from .planning import PLANNERS, make_planner
+    from .planning import PLANNERS
     from .problems import load_problem
     from .scenarios import load_scenario
 
@@ -191,7 +191,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
             kwargs["interval"] = args.interval
         else:
             print(f"note: --interval is for the LPO planner; {args.planner} ignores it")
-    planner = make_planner(args.planner, scenario, problem.scene.boxes, **kwargs)
+    from .planning.factory import planner_for_problem
+
+    planner = planner_for_problem(args.planner, scenario, problem, args.models, **kwargs)
     result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=args.time_limit, seed=args.seed)
     print(f"{args.scenario} problem {args.problem}, planner {result.planner}, seed {args.seed}, "
           f"time limit {args.time_limit:g} s")
@@ -260,6 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, default=60.0, help="seconds (default 60)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", default=None, help="save the timed path to FILE (.npz or .json)")
+    p.add_argument("--models", default=None, help="models root for the learned planners (default: the shipped models/)")
     p.set_defaults(func=cmd_plan)
     p = sub.add_parser("demo", help="run the demonstration")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

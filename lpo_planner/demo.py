@@ -73,28 +73,20 @@ def demo_scenario(name: str, seed: int) -> None:
 
 def demo_planning(seed: int) -> None:
     """Plan committed benchmark problems with the planners that exist, verified."""
-    from pathlib import Path
-
-    from .networks.bundle import ModelError, load_models
-    from .planning import make_planner
+    from .networks.bundle import ModelError
+    from .planning.factory import planner_for_problem
     from .problems import load_problem
 
-    models_root = Path(__file__).resolve().parents[1] / "models"
     print("\n== planning committed benchmark problems (30 s limit, every path verified by Coal)")
     for name, k in (("panda_orientation", 3), ("panda_dual", 0)):
         s = load_scenario(name)
         problem = load_problem(s, k)
-        planners = ["cbirrt2"]
-        try:
-            models = load_models(models_root / name, s)
-            planners += ["lcbirrt", "lcbirrt_lpo"]
-        except ModelError as exc:
-            models = None
-            print(f"   {name}: learned planners skipped, no shipped models ({exc})")
-        for planner_name in planners:
-            kwargs = {} if planner_name == "cbirrt2" else dict(
-                models=models, occupancy=problem.scene.occupancy, sdf=problem.scene.sdf)
-            planner = make_planner(planner_name, s, problem.scene.boxes, **kwargs)
+        for planner_name in ("cbirrt2", "lcbirrt", "lcbirrt_lpo"):
+            try:
+                planner = planner_for_problem(planner_name, s, problem)
+            except ModelError as exc:
+                print(f"   {name} problem {k}, {planner_name:12s}: skipped, no shipped model ({exc})")
+                continue
             r = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30.0, seed=seed)
             line = (f"   {name} problem {k}, {planner_name:12s}: {r.status.name:9s} planning {r.planning_time_s:6.2f} s "
                     f"(search {r.search_time_s:.2f}, check {r.check_time_s:.2f})")
