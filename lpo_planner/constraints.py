@@ -11,6 +11,7 @@ Projection is paper eq. (1): q <- q - lambda J(q)^+ h(q), iterated until ||h|| <
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,7 @@ def tray_size_m(c: np.ndarray) -> np.ndarray:
     return np.array([0.75 * c[0], c[0], 0.01])
 
 
-class Constraint:
+class Constraint(abc.ABC):
     """Base class: an equality constraint h(q, c) = 0 on the configuration of ``robot``.
 
     Attributes:
@@ -105,9 +106,9 @@ class Constraint:
             )
         return c
 
+    @abc.abstractmethod
     def value_and_jacobian(self, q: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """h(q, c), shape (m,), and dh/dq, shape (m, nq). Inputs are assumed validated."""
-        raise NotImplementedError  # implemented by every subclass below
 
     def value(self, q: np.ndarray, c: np.ndarray) -> np.ndarray:
         """h(q, c), shape (m,)."""
