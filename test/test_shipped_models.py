@@ -10,7 +10,7 @@ from lpo_planner.training.pipeline import evaluate_shipped
 from lpo_planner.networks.bundle import load_models
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
-SHIPPED = ["panda_orientation", "panda_dual"]
+SHIPPED = ["panda_orientation", "panda_dual", "panda_dual_orientation"]
 
 
 @pytest.mark.parametrize("name", SHIPPED)
