@@ -27,6 +27,7 @@ Planners register by name (``register_planner``) and are built by ``make_planner
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import inspect
 import time
@@ -165,7 +166,7 @@ class SearchOutcome:
     message: str
 
 
-class Planner:
+class Planner(abc.ABC):
     """Base class: a planner for one scene of one scenario.
 
     Args:
@@ -238,9 +239,9 @@ class Planner:
         """Per-condition setup before a search (default: nothing). Called by ``plan`` outside
         the time limit; callers may call it ahead of time."""
 
+    @abc.abstractmethod
     def _search(self, context: SearchContext) -> SearchOutcome:
         """Find a path from ``context.start`` to ``context.goal`` before ``context.deadline_s``."""
-        raise NotImplementedError(f"{type(self).__name__} does not implement _search")
 
     # ------------------------------------------------------------------------------ plan
     def plan(
