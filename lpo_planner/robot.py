@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import functools
 import importlib.metadata
+import math
 import xml.etree.ElementTree as ET
+from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -278,3 +281,48 @@ def ready_configuration(robot: RobotModel) -> np.ndarray:
     """The SRDF's "default" pose for each arm, shape (nq,)."""
     arm = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])
     return np.tile(arm, robot.nq // 7)
+
+
+def configuration_from_names(names: Sequence[str], positions: Sequence[float], joint_names: Sequence[str],
+                             label: str = "joint state") -> np.ndarray:
+    """A configuration given as (name, position) pairs, in the order of ``joint_names``.
+
+    The names may come in any order (a permutation of ``joint_names``); every joint must appear
+    exactly once, and no other.
+
+    Args:
+        names: joint names, length k.
+        positions: positions, length k (rad for revolute, m for prismatic joints).
+        joint_names: the robot's joint order, length n.
+        label: what the state is, for the error messages (e.g. "start", "goal").
+
+    Returns:
+        Float64 array of shape (n,).
+
+    Raises:
+        ValueError: names and positions of different lengths, duplicated names, missing or
+            extra joints, or a position that is NaN or infinite; the message names them.
+    """
+    expected = list(joint_names)
+    duplicated_expected = sorted(n for n, c in Counter(expected).items() if c > 1)
+    if duplicated_expected:
+        raise ValueError(f"joint_names holds duplicated names {duplicated_expected}")
+    names = list(names)
+    values = np.asarray(positions, dtype=np.float64).reshape(-1)
+    if values.shape[0] != len(names):
+        raise ValueError(f"{label}: position has {values.shape[0]} entries but name has {len(names)}")
+    duplicated = sorted(n for n, c in Counter(names).items() if c > 1)
+    if duplicated:
+        raise ValueError(f"{label}: duplicated joint names {duplicated}")
+    index = {name: i for i, name in enumerate(names)}
+    known = set(expected)
+    missing = [n for n in expected if n not in index]
+    extra = [n for n in names if n not in known]
+    if missing or extra:
+        parts = ([f"missing joints {missing}"] if missing else []) + ([f"unknown joints {extra}"] if extra else [])
+        raise ValueError(f"{label}: " + "; ".join(parts) + f" (expected {expected})")
+    q = values[[index[n] for n in expected]] if expected else np.zeros(0)
+    bad = [n for n, v in zip(expected, q) if not math.isfinite(v)]
+    if bad:
+        raise ValueError(f"{label}: non-finite positions for joints {bad}")
+    return q

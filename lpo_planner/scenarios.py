@@ -83,13 +83,14 @@ class Scenario:
         c = self.constraint.check_condition(c)
         return [tray(self.robot, c)] if self.dual_arm else [held_cylinder(self.robot)]
 
-    def collision_checker(self, c, boxes=(), occupancy: np.ndarray | None = None) -> CollisionChecker:
-        """A Coal checker for condition c with the fixed objects plus ``boxes`` (and optionally
-        an occupancy grid over ``self.grid``)."""
-        grid = self.grid if occupancy is not None else None
-        return CollisionChecker(
-            self.robot, self.attached_objects(c), tuple(self.fixed_boxes) + tuple(boxes), occupancy, grid
-        )
+    def collision_checker(self, c, boxes=(), occupancy: np.ndarray | None = None, grid: GridSpec | None = None,
+                          include_fixed: bool = True) -> CollisionChecker:
+        """A Coal checker for condition c with the fixed objects (unless ``include_fixed`` is
+        False) plus ``boxes``, and optionally an occupancy grid laid out by ``grid`` (default:
+        ``self.grid``; any grid works for exact checks, e.g. a finer sensor map)."""
+        grid = (grid or self.grid) if occupancy is not None else None
+        fixed = tuple(self.fixed_boxes) if include_fixed else ()
+        return CollisionChecker(self.robot, self.attached_objects(c), fixed + tuple(boxes), occupancy, grid)
 
     def attached_spheres(self, conditions: np.ndarray) -> tuple[str, np.ndarray, np.ndarray]:
         """Spheres covering the held object, in the frame it is attached to.

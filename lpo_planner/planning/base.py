@@ -17,7 +17,7 @@ queries in it with ``plan(start, goal, condition, time_limit_s, seed)``. ``plan`
    (``time_limit_s`` after the call); it polls ``context.expired()`` at least once per edge, so
    a timed-out call returns within about one edge check (milliseconds) of the limit;
 5. check: densify the path on the manifold and verify it (``verify.py``); a path failing
-   verification is never returned as solved (FAILED, with the reason);
+   verification is never returned as solved (INVALID_PATH, with the reason);
 6. shortcut (``shortcut.py``: a fixed number of attempts, cut short by the deadline and by
    ``shortcut_time_s``), densify and verify again (falling back to the unshortened verified
    path should that fail), then time-parameterise within the robot's limits (``timing.py``).
@@ -41,7 +41,7 @@ import torch
 from ..collision import CollisionChecker
 from ..constraints import project
 from ..geodesic import GEODESIC_MAX_STEP_RATIO, GEODESIC_STEP_RAD
-from ..geometry import Box
+from ..geometry import Box, GridSpec
 from ..scenarios import Scenario
 from .result import PlanResult, PlanStatus, path_length_rad
 from .shortcut import shortcut_path
@@ -197,13 +197,34 @@ class Planner(abc.ABC):
         self.acceleration_limits_rad_s2 = panda_acceleration_limits(self.robot.nq)
         self._checker_key: bytes | None = None
         self._checker: CollisionChecker | None = None
+        self.collision_map: tuple[np.ndarray, GridSpec] | None = None
+        self.include_fixed_objects = True
+
+    def set_collision_map(self, occupancy: np.ndarray | None, grid: GridSpec | None = None,
+                          include_fixed_objects: bool = True) -> None:
+        """Check collisions exactly against an occupancy grid too (e.g. a sensor map).
+
+        Args:
+            occupancy: bool, shape ``grid.shape``, indexed ``[x, y, z]`` (None: no map).
+            grid: its layout, world frame (default: the scenario's model grid); any resolution.
+            include_fixed_objects: also check the scenario's fixed objects (shelf or tables)
+                as exact boxes.
+        """
+        grid = grid or self.scenario.grid
+        if occupancy is not None and tuple(np.shape(occupancy)) != grid.shape:
+            raise ValueError(f"collision map of shape {np.shape(occupancy)} does not match its grid {grid.shape}")
+        self.collision_map = None if occupancy is None else (np.asarray(occupancy, dtype=bool), grid)
+        self.include_fixed_objects = bool(include_fixed_objects)
+        self._checker, self._checker_key = None, None
 
     # --------------------------------------------------------------------------- helpers
     def checker_for(self, condition: np.ndarray) -> CollisionChecker:
         """The Coal checker of this scene for condition c (cached for the last c)."""
         key = np.asarray(condition, dtype=float).tobytes()
         if self._checker is None or key != self._checker_key:
-            self._checker = self.scenario.collision_checker(condition, self.boxes)
+            occupancy, grid = self.collision_map if self.collision_map is not None else (None, None)
+            self._checker = self.scenario.collision_checker(condition, self.boxes, occupancy, grid,
+                                                            include_fixed=self.include_fixed_objects)
             self._checker_key = key
         return self._checker
 
@@ -217,21 +238,29 @@ class Planner(abc.ABC):
 
         return project_fn
 
-    def _endpoint_problem(self, q: np.ndarray, condition: np.ndarray, checker: CollisionChecker, what: str) -> str | None:
-        """Why ``q`` cannot be a path's end, or None."""
+    def endpoint_problem(self, q: np.ndarray, condition: np.ndarray, what: str = "configuration",
+                         checker: CollisionChecker | None = None) -> tuple[str, str] | None:
+        """Why ``q`` cannot be a path's end, or None.
+
+        Returns:
+            ``(kind, message)``: kind is ``"limits"`` (outside the joint limits),
+            ``"constraint"`` (||h|| above ``verify_tolerance``) or ``"collision"``; the message
+            names the joint, the residual or the colliding pairs.
+        """
+        checker = checker or self.checker_for(condition)
         lo, hi = self.robot.lower_rad, self.robot.upper_rad
         if not self.robot.within_limits(q):
             j = int(np.argmax((q < lo - 1e-9) | (q > hi + 1e-9)))
-            return (f"{what} is outside the joint limits ({self.robot.joint_names[j]} = {q[j]:.4f} rad, "
-                    f"limits [{lo[j]:.4f}, {hi[j]:.4f}])")
+            return "limits", (f"{what} is outside the joint limits ({self.robot.joint_names[j]} = {q[j]:.4f} rad, "
+                              f"limits [{lo[j]:.4f}, {hi[j]:.4f}])")
         residual = float(np.linalg.norm(self.constraint.value(q, condition)))
         if not residual <= self.options.verify_tolerance:
-            return (f"{what} violates the constraint (||h|| = {residual:.2e} > {self.options.verify_tolerance:.0e}; "
-                    "endpoints are not projected)")
+            return "constraint", (f"{what} violates the constraint (||h|| = {residual:.2e} > "
+                                  f"{self.options.verify_tolerance:.0e}; endpoints are not projected)")
         if not checker.is_valid(q):
             pairs = checker.colliding_pairs(q)
             shown = ", ".join(f"{a} / {b}" for a, b in pairs[:3]) + (" ..." if len(pairs) > 3 else "")
-            return f"{what} is in collision ({shown})"
+            return "collision", f"{what} is in collision ({shown})"
         return None
 
     # ------------------------------------------------------------------------ subclass API
@@ -280,9 +309,9 @@ class Planner(abc.ABC):
                               planning_time_s=time.perf_counter() - t0 - fields.get("setup_time_s", 0.0), **fields)
 
         for q, what, status in ((start, "start", PlanStatus.START_INVALID), (goal, "goal", PlanStatus.GOAL_INVALID)):
-            problem = self._endpoint_problem(q, condition, checker, what)
+            problem = self.endpoint_problem(q, condition, what, checker)
             if problem is not None:
-                return finish(status, problem)
+                return finish(status, problem[1], endpoint_issue=problem[0])
 
         if seed is not None:
             np.random.seed(int(seed))
@@ -314,7 +343,7 @@ class Planner(abc.ABC):
         verified = self._densify_and_verify(raw, start, goal, condition, checker, project_fn)
         check_s = st.check_time_s + time.perf_counter() - t_check
         if isinstance(verified, str):
-            return finish(PlanStatus.FAILED, f"the search's path failed verification: {verified}",
+            return finish(PlanStatus.INVALID_PATH, f"the search's path failed verification: {verified}",
                           check_time_s=check_s, raw_path_length_rad=raw_length, **common)
 
         t_post = time.perf_counter()
@@ -342,7 +371,7 @@ class Planner(abc.ABC):
                                            tuple(self.robot.joint_names))
             limits = trajectory.check_limits()
             if not limits:
-                return finish(PlanStatus.FAILED, f"time parameterisation broke the limits: {limits.reason}",
+                return finish(PlanStatus.INVALID_PATH, f"time parameterisation broke the limits: {limits.reason}",
                               check_time_s=check_s, raw_path_length_rad=raw_length, **common)
         post_s = time.perf_counter() - t_post
         length = path_length_rad(path)

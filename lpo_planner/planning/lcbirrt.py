@@ -188,7 +188,7 @@ class LatentModels:
         self.cvae, self.validity, self.distance = models.cvae, models.validity, models.distance
         self.c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
         with torch.no_grad():
-            self.v_feat = self.validity.encode(torch.as_tensor(occupancy[None], dtype=torch.float32))[0]
+            self.v_feat = self.validity.encode(torch.as_tensor(np.array(occupancy[None], dtype=np.float32)))[0]
             self.d_feat = (self.distance.encode(torch.as_tensor(np.array(sdf.values_m[None]), dtype=torch.float32))[0]
                            if self.distance is not None else None)
             self._head = _NumpyHead(self.validity, self.v_feat, self.c)

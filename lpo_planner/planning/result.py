@@ -27,8 +27,11 @@ class PlanStatus(enum.Enum):
     """The start violates the constraint, leaves the joint limits or is in collision."""
     GOAL_INVALID = "goal_invalid"
     """The goal violates the constraint, leaves the joint limits or is in collision."""
+    INVALID_PATH = "invalid_path"
+    """The search returned a path that failed the final exact verification (or its timing
+    broke the limits): never handed out, the message says why."""
     FAILED = "failed"
-    """Anything else: the search gave up, or a candidate path failed verification."""
+    """The search gave up before the time limit (e.g. an iteration limit)."""
 
 
 @dataclass
@@ -62,6 +65,8 @@ class PlanResult:
         shortcut_attempts: shortcut attempts made.
         trajectory: ``path`` timed within the velocity and acceleration limits, or None.
         seed: the seed the call ran with.
+        endpoint_issue: for START_INVALID / GOAL_INVALID, what is wrong: ``"limits"``,
+            ``"constraint"`` or ``"collision"``; empty otherwise.
     """
 
     status: PlanStatus
@@ -84,6 +89,7 @@ class PlanResult:
     shortcut_attempts: int = 0
     trajectory: TimedTrajectory | None = None
     seed: int | None = None
+    endpoint_issue: str = ""
 
     @property
     def success(self) -> bool:

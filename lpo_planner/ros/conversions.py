@@ -26,6 +26,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from lpo_planner_msgs.msg import VoxelGrid
 
+from ..robot import configuration_from_names
+
 #: Largest grid accepted from a message, in cells (256^3 = 16.8 M cells: 16 MiB as uint8 on the
 #: wire, 16 MiB as a bool array here). Checked from the header fields before any allocation,
 #: so a corrupt or hostile size cannot exhaust memory. The planner's own grids are 32^3.
@@ -163,34 +165,7 @@ def joint_state_to_array(
         ValueError: position and name of different lengths, duplicated names, missing or extra
             joints, or a position that is NaN or infinite.
     """
-    expected = list(joint_names)
-    duplicated_expected = sorted(n for n, c in Counter(expected).items() if c > 1)
-    if duplicated_expected:
-        raise ValueError(f"joint_names holds duplicated names {duplicated_expected}")
-    names = list(msg.name)
-    positions = np.asarray(msg.position, dtype=np.float64)
-    if positions.shape[0] != len(names):
-        raise ValueError(
-            f"{label}: position has {positions.shape[0]} entries but name has {len(names)}"
-        )
-    duplicated = sorted(n for n, c in Counter(names).items() if c > 1)
-    if duplicated:
-        raise ValueError(f"{label}: duplicated joint names {duplicated}")
-    index = {name: i for i, name in enumerate(names)}
-    missing = [n for n in expected if n not in index]
-    extra = [n for n in names if n not in set(expected)]
-    if missing or extra:
-        parts = []
-        if missing:
-            parts.append(f"missing joints {missing}")
-        if extra:
-            parts.append(f"unknown joints {extra}")
-        raise ValueError(f"{label}: " + "; ".join(parts) + f" (expected {expected})")
-    q = positions[[index[n] for n in expected]] if expected else np.zeros(0)
-    bad = [n for n, v in zip(expected, q) if not math.isfinite(v)]
-    if bad:
-        raise ValueError(f"{label}: non-finite positions for joints {bad}")
-    return q
+    return configuration_from_names(msg.name, msg.position, joint_names, label)
 
 
 def array_to_joint_state(
@@ -333,3 +308,46 @@ def joint_trajectory_to_arrays(
         positions[i] = np.asarray(point.positions, dtype=np.float64)
         times_s[i] = duration_to_seconds(point.time_from_start)
     return names, times_s, positions
+
+
+_POINT_FIELD_TYPES = {7: np.float32, 8: np.float64}
+"""sensor_msgs/PointField datatypes accepted for x, y, z (FLOAT32, FLOAT64)."""
+
+
+def point_cloud_to_points(msg, max_points: int = MAX_VOXEL_CELLS) -> np.ndarray:
+    """The finite x, y, z of a ``sensor_msgs/PointCloud2``, shape (N, 3), metres, in its frame.
+
+    Reads the x, y and z fields (FLOAT32 or FLOAT64, either endianness) of every point,
+    organised or not; points with a NaN or infinite coordinate are dropped (sensors mark
+    missing returns so).
+
+    Raises:
+        ValueError: a missing x / y / z field or one of another type, ``point_step`` or
+            ``row_step`` inconsistent with ``data``, or more than ``max_points`` points.
+    """
+    fields = {f.name: f for f in msg.fields}
+    missing = [n for n in "xyz" if n not in fields]
+    if missing:
+        raise ValueError(f"PointCloud2 has no field {missing} (fields: {sorted(fields)})")
+    n = int(msg.width) * int(msg.height)
+    if n > max_points:
+        raise ValueError(f"PointCloud2 of {n} points exceeds the limit of {max_points}")
+    step = int(msg.point_step)
+    if n and (step <= 0 or int(msg.row_step) < step * int(msg.width) or len(msg.data) < int(msg.row_step) * int(msg.height)):
+        raise ValueError(f"PointCloud2 sizes do not match its data: {msg.width} x {msg.height} points, point_step "
+                         f"{step}, row_step {msg.row_step}, {len(msg.data)} bytes")
+    if n == 0:
+        return np.zeros((0, 3))
+    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(int(msg.height), int(msg.row_step))
+    rows = raw[:, : step * int(msg.width)].reshape(n, step)
+    out = np.empty((n, 3))
+    for k, name in enumerate("xyz"):
+        f = fields[name]
+        base = _POINT_FIELD_TYPES.get(int(f.datatype))
+        if base is None:
+            raise ValueError(f"PointCloud2 field {name} has datatype {f.datatype}; FLOAT32 (7) or FLOAT64 (8) expected")
+        dtype = np.dtype(base).newbyteorder(">" if msg.is_bigendian else "<")
+        if int(f.offset) + dtype.itemsize > step:
+            raise ValueError(f"PointCloud2 field {name} at offset {f.offset} does not fit point_step {step}")
+        out[:, k] = rows[:, int(f.offset): int(f.offset) + dtype.itemsize].copy().view(dtype)[:, 0]
+    return out[np.all(np.isfinite(out), axis=1)]

@@ -1,0 +1,298 @@
+"""``lpo_planner_node``: the ROS 2 adapter over ``lpo_planner.service.PlanningService``.
+
+Topics and services (names are parameters; defaults relative to the node's namespace):
+
+- subscribes ``voxel_map`` (``lpo_planner_msgs/VoxelGrid``; reliable, transient local, depth 1,
+  so a map latched before the node started still arrives) and optionally ``pointcloud_topic``
+  (``sensor_msgs/PointCloud2`` of occupied points, voxelised at ``pointcloud_resolution`` over
+  the default scenario's workspace). Each valid map becomes an immutable ``MapSnapshot``
+  (resampled onto every scenario's 32^3 model grid, SDF computed); a bad map is logged and the
+  previous one kept;
+- serves ``plan_path`` (``lpo_planner_msgs/srv/PlanPath``): requests run one at a time (a
+  mutually exclusive callback group; a second request waits its turn), against the snapshot
+  current when they start, while maps keep arriving in their own callback group;
+- publishes every successful trajectory on ``planned_trajectory``
+  (``trajectory_msgs/JointTrajectory``) and its end-effector path and held object on
+  ``planned_path_markers`` (``visualization_msgs/MarkerArray``, for RViz).
+
+Models are loaded (and the networks warmed up) at start; a missing or mismatched model file
+makes the node exit with status 2 and a message naming the file. SIGINT and SIGTERM stop it
+cleanly.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import torch
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from lpo_planner_msgs.msg import VoxelGrid
+from lpo_planner_msgs.srv import PlanPath
+
+from ..geometry import GridSpec
+from ..planning.factory import DEFAULT_MODELS_ROOT
+from ..scenarios import SCENARIO_NAMES
+from ..service import SERVICE_PLANNERS, PlanningService, PlanOutcome, PlanRequest, ServiceConfig
+from ..world_map import MapSnapshot, build_snapshot
+from .conversions import MAX_VOXEL_CELLS, path_to_joint_trajectory, point_cloud_to_points, voxel_grid_to_numpy
+from .markers import path_markers
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""QoS of the map topic (publisher and subscriber) and of the markers."""
+
+
+def _float(description: str, lo: float, hi: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description,
+                               floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)])
+
+
+def _int(description: str, lo: int, hi: int) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
+
+
+def _text(description: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description)
+
+
+PARAMETERS = {
+    "scenarios": (list(SCENARIO_NAMES), _text("scenarios served; their models load at start")),
+    "default_scenario": ("panda_orientation", _text("scenario of requests with an empty scenario field")),
+    "models_dir": ("", _text("folder with <scenario>/ model folders; empty: the shipped models")),
+    "default_planner": ("lcbirrt_lpo", _text(f"planner of requests with an empty planner field: {', '.join(SERVICE_PLANNERS)}")),
+    "scenario_planners": (["panda_dual=cbirrt2", "panda_dual_orientation=cbirrt2"],
+                          _text("per-scenario default planners, 'scenario=planner', overriding default_planner")),
+    "lpo_interval": (5, _int("LPO on every lpo_interval-th REACHED event when a request says 0", 1, 1000)),
+    "gamma": (0.8, _float("MoveNodeZ step size (paper Algorithm 3)", 1e-3, 100.0)),
+    "n_max": (10, _int("MoveNodeZ steps (paper Algorithm 3)", 1, 1000)),
+    "default_planning_time": (10.0, _float("search budget of requests that say 0, s", 1e-3, 3600.0)),
+    "max_planning_time": (120.0, _float("largest search budget a request may ask for, s", 1e-3, 3600.0)),
+    "velocity_scaling": (1.0, _float("factor on the Panda's joint velocity limits", 1e-3, 1.0)),
+    "acceleration_scaling": (1.0, _float("factor on the Panda's joint acceleration limits", 1e-3, 1.0)),
+    "map_timeout": (0.0, _float("a map received longer ago than this is stale, s; 0: never stale", 0.0, 1e6)),
+    "include_fixed_objects": (True, _text("also check the scenario's fixed objects (shelf / tables) as exact boxes")),
+    "frame_id": ("world", _text("the planning frame: maps must be in it (an empty frame_id is taken as it)")),
+    "map_topic": ("voxel_map", _text("lpo_planner_msgs/VoxelGrid input")),
+    "pointcloud_topic": ("", _text("optional sensor_msgs/PointCloud2 of occupied points; empty: off")),
+    "pointcloud_resolution": (0.0, _float("voxel edge for point clouds, m; 0: the default scenario's model cell", 0.0, 1.0)),
+    "trajectory_topic": ("planned_trajectory", _text("trajectory_msgs/JointTrajectory output")),
+    "markers_topic": ("planned_path_markers", _text("visualization_msgs/MarkerArray output")),
+    "service_name": ("plan_path", _text("lpo_planner_msgs/srv/PlanPath service")),
+    "seed": (0, _int("default seed of requests that say 0; 0: a fresh one each request", 0, 2**31 - 1)),
+    "max_map_cells": (MAX_VOXEL_CELLS, _int("largest accepted map, in cells (checked before allocating)", 1, 2**31 - 1)),
+    "torch_threads": (1, _int("torch CPU threads; 0 keeps torch's default", 0, 64)),
+}
+"""Every parameter: (default, descriptor). ``config/lpo_planner.yaml`` sets the same names."""
+
+
+class PlannerNode(Node):
+    """The node; raises ValueError (a ``ModelError`` for model files) when it cannot start."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("lpo_planner", **node_kwargs)
+        for name, (default, descriptor) in PARAMETERS.items():
+            self.declare_parameter(name, default, descriptor)
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        if p["torch_threads"]:
+            torch.set_num_threads(int(p["torch_threads"]))
+        self.frame_id = str(p["frame_id"])
+        self.max_map_cells = int(p["max_map_cells"])
+        self.scenario_planners = {}
+        for item in p["scenario_planners"]:
+            scenario, sep, planner = str(item).partition("=")
+            if not sep or scenario not in SCENARIO_NAMES or planner not in SERVICE_PLANNERS:
+                raise ValueError(f"scenario_planners entry {item!r} is not 'scenario=planner' with a known "
+                                 f"scenario ({', '.join(SCENARIO_NAMES)}) and planner ({', '.join(SERVICE_PLANNERS)})")
+            self.scenario_planners[scenario] = planner
+        config = ServiceConfig(
+            scenarios=tuple(p["scenarios"]), default_scenario=p["default_scenario"],
+            models_dir=Path(p["models_dir"]) if p["models_dir"] else DEFAULT_MODELS_ROOT,
+            default_planner=p["default_planner"], lpo_interval=int(p["lpo_interval"]), gamma=float(p["gamma"]),
+            n_max=int(p["n_max"]), default_planning_time_s=float(p["default_planning_time"]),
+            max_planning_time_s=float(p["max_planning_time"]), velocity_scaling=float(p["velocity_scaling"]),
+            acceleration_scaling=float(p["acceleration_scaling"]), map_timeout_s=float(p["map_timeout"]),
+            include_fixed_objects=bool(p["include_fixed_objects"]), seed=int(p["seed"]))
+        t0 = time.perf_counter()
+        self.service = PlanningService(config)
+        self.get_logger().info(
+            f"loaded models of {', '.join(config.scenarios)} from {config.models_dir} in "
+            f"{time.perf_counter() - t0:.2f} s (warm-up {self.service.warm_up_time_s:.2f} s)")
+        self._snapshot: MapSnapshot | None = None
+        self._sequence = 0
+        self._map_lock = threading.Lock()
+        self.map_errors = 0
+
+        map_group, plan_group = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
+        self.create_subscription(VoxelGrid, p["map_topic"], self._on_voxel_grid, LATCHED, callback_group=map_group)
+        if p["pointcloud_topic"]:
+            default = self.service.scenarios[config.default_scenario].grid
+            res = float(p["pointcloud_resolution"]) or default.resolution_m
+            cells = int(np.ceil(default.shape[0] * default.resolution_m / res - 1e-9))
+            self.cloud_grid = GridSpec(default.origin_m, res, (cells, cells, cells))
+            self.create_subscription(PointCloud2, p["pointcloud_topic"], self._on_point_cloud, 1,
+                                     callback_group=map_group)
+        self.trajectory_pub = self.create_publisher(JointTrajectory, p["trajectory_topic"], 10)
+        self.marker_pub = self.create_publisher(MarkerArray, p["markers_topic"], LATCHED)
+        self.create_service(PlanPath, p["service_name"], self._on_plan, callback_group=plan_group)
+        self.get_logger().info(f"serving {self.resolve_service_name(p['service_name'])}; waiting for maps on "
+                               f"{self.resolve_topic_name(p['map_topic'])}")
+
+    # --------------------------------------------------------------------------------- maps
+    @property
+    def snapshot(self) -> MapSnapshot | None:
+        """The current map snapshot (None before the first valid map)."""
+        return self._snapshot
+
+    def _install(self, occupancy: np.ndarray, grid: GridSpec, frame_id: str, stamp_s: float, source: str) -> None:
+        received = time.monotonic()
+        with self._map_lock:
+            self._sequence += 1
+            snapshot = build_snapshot(occupancy, grid, list(self.service.scenarios.values()), self._sequence,
+                                      frame_id, stamp_s, received)
+            self._snapshot = snapshot  # one reference swap: a running plan keeps its own snapshot
+        self.get_logger().info(
+            f"map {snapshot.sequence} from {source}: {grid.shape[0]}x{grid.shape[1]}x{grid.shape[2]} cells of "
+            f"{grid.resolution_m * 100:.2f} cm, {snapshot.occupied_cells} occupied; snapshot ready in "
+            f"{(time.monotonic() - received) * 1e3:.1f} ms")
+
+    def _check_frame(self, frame_id: str, what: str) -> str:
+        frame = frame_id or self.frame_id
+        if frame != self.frame_id:
+            raise ValueError(f"{what} is in frame {frame_id!r}, the planner plans in {self.frame_id!r} (no tf lookup)")
+        return frame
+
+    def _reject(self, what: str, exc: Exception) -> None:
+        self.map_errors += 1
+        kept = f"keeping map {self._snapshot.sequence}" if self._snapshot else "no map yet"
+        self.get_logger().error(f"rejected {what}: {exc} ({kept})")
+
+    def _on_voxel_grid(self, msg: VoxelGrid) -> None:
+        try:
+            frame = self._check_frame(msg.header.frame_id, "VoxelGrid")
+            occupancy, origin, resolution = voxel_grid_to_numpy(msg, self.max_map_cells)
+            grid = GridSpec(origin, resolution, occupancy.shape)
+            self._install(occupancy, grid, frame, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, "VoxelGrid")
+        except Exception as exc:  # noqa: BLE001 - a bad map never stops the node
+            self._reject("VoxelGrid", exc)
+
+    def _on_point_cloud(self, msg: PointCloud2) -> None:
+        try:
+            frame = self._check_frame(msg.header.frame_id, "PointCloud2")
+            points = point_cloud_to_points(msg, max_points=self.max_map_cells)
+            grid = self.cloud_grid
+            idx = np.floor(grid.world_to_index(points)).astype(np.int64)
+            idx = idx[np.all((idx >= 0) & (idx < grid.shape_array), axis=1)]
+            occupancy = np.zeros(grid.shape, dtype=bool)
+            occupancy[idx[:, 0], idx[:, 1], idx[:, 2]] = True
+            self._install(occupancy, grid, frame, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                          f"PointCloud2 ({len(points)} points)")
+        except Exception as exc:  # noqa: BLE001
+            self._reject("PointCloud2", exc)
+
+    # --------------------------------------------------------------------------------- plans
+    def _on_plan(self, request: PlanPath.Request, response: PlanPath.Response) -> PlanPath.Response:
+        try:
+            return self._plan(request, response)
+        except Exception as exc:  # noqa: BLE001 - every request gets an answer
+            self.get_logger().error(f"plan_path: internal error: {type(exc).__name__}: {exc}")
+            fresh = PlanPath.Response()
+            fresh.error_code, fresh.message = PlanPath.Response.FAILURE, f"internal error: {type(exc).__name__}: {exc}"
+            return fresh
+
+    def _plan(self, request: PlanPath.Request, response: PlanPath.Response) -> PlanPath.Response:
+        t0 = time.perf_counter()
+        scenario = request.scenario or self.service.config.default_scenario
+        planner = request.planner or self.scenario_planners.get(scenario, "")
+        outcome = self.service.plan(
+            PlanRequest(list(request.start.name), list(request.start.position), list(request.goal.name),
+                        list(request.goal.position), scenario=request.scenario, planner=planner,
+                        condition=list(request.condition), lpo_interval=int(request.lpo_interval),
+                        allowed_planning_time_s=float(request.allowed_planning_time), seed=int(request.seed)),
+            self._snapshot)
+        self._fill(response, outcome)
+        response.planning_time = time.perf_counter() - t0
+        line = (f"plan_path {outcome.scenario or scenario or '?'}/{outcome.planner or planner or '?'}: "
+                f"{outcome.error_code.name} ({outcome.error_code.value}) in {response.planning_time:.3f} s: "
+                f"{outcome.message}")
+        if not outcome.success:
+            self.get_logger().warning(line)
+        else:
+            self.get_logger().info(line)
+            self.trajectory_pub.publish(response.trajectory)
+            try:
+                scenario_obj = self.service.scenarios[outcome.scenario]
+                self.marker_pub.publish(path_markers(scenario_obj, outcome.result.path, self._condition(outcome, request),
+                                                     outcome.frame_id, self.get_clock().now().to_msg()))
+            except Exception as exc:  # noqa: BLE001 - markers are a courtesy
+                self.get_logger().error(f"could not publish markers: {exc}")
+        return response
+
+    def _condition(self, outcome: PlanOutcome, request: PlanPath.Request) -> np.ndarray:
+        s = self.service.scenarios[outcome.scenario]
+        c = np.asarray(request.condition, dtype=float)
+        return c if c.size else np.asarray(s.constraint.default_condition, dtype=float).reshape(-1)
+
+    def _fill(self, response: PlanPath.Response, outcome: PlanOutcome) -> None:
+        response.success = outcome.success
+        response.error_code = int(outcome.error_code)
+        response.message = outcome.message
+        response.scenario = outcome.scenario
+        response.planner = outcome.planner
+        response.seed = int(outcome.seed)
+        r = outcome.result
+        if r is None:
+            return
+        response.search_time = float(r.search_time_s)
+        response.check_time = float(r.check_time_s)
+        response.replans = int(r.replans)
+        response.moved_waypoints = int(r.moved_waypoints)
+        response.moves_succeeded = int(r.moves_succeeded)
+        if outcome.success and r.trajectory is not None:
+            tr = r.trajectory
+            response.trajectory = path_to_joint_trajectory(
+                outcome.joint_names, tr.times_s, tr.positions, tr.velocities, tr.accelerations,
+                frame_id=outcome.frame_id, stamp=self.get_clock().now().to_msg())
+            response.num_waypoints = len(tr.times_s)
+            response.path_length = float(r.path_length_rad)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``lpo_planner_node``: run until SIGINT / SIGTERM; exit 2 when it cannot start."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = PlannerNode()
+        except ValueError as exc:
+            print(f"lpo_planner_node: cannot start: {exc}", file=sys.stderr)
+            return 2
+        executor = MultiThreadedExecutor(num_threads=3)
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            executor.shutdown()
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

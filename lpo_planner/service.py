@@ -1,0 +1,360 @@
+"""The planning service: validated requests in, error-coded outcomes out (the ROS node's logic).
+
+Plain Python, no ROS import: ``lpo_planner.ros.node`` converts messages to ``PlanRequest`` and
+``PlanOutcome`` back, so everything a caller can get wrong is checked (and tested) here.
+
+``PlanningService`` loads every served scenario's models once (``load_models``, which fails with
+a message naming the file and the reason), warms the networks up, and plans a request against a
+``MapSnapshot``:
+
+1. resolve defaults (empty scenario / planner, zero interval / time / seed) and validate the
+   request: each problem maps to the ``lpo_planner_msgs/srv/PlanPath`` error code (the MoveIt
+   numbers, ``ErrorCode``) with a message naming the field and value;
+2. take a planner for (snapshot, scenario, planner, interval) from a small cache: learned
+   planners get the snapshot's resampled occupancy and SDF for their networks, every planner
+   checks collisions exactly (Coal) against the full-resolution map plus, by default, the
+   scenario's fixed objects;
+3. ``Planner.plan``: endpoint checks, search, verification, shortcutting, time parameterisation.
+
+Not thread-safe: the node runs one plan at a time (a mutually exclusive callback group).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .networks.bundle import ScenarioModels, load_models
+from .planning import PLANNERS, PlanResult, PlanStatus, make_planner
+from .planning.base import Planner
+from .planning.factory import DEFAULT_MODELS_ROOT, LEARNED_PLANNERS
+from .robot import configuration_from_names
+from .scenarios import SCENARIO_NAMES, Scenario, load_scenario
+from .world_map import MapSnapshot
+
+
+class ErrorCode(enum.IntEnum):
+    """``PlanPath`` error codes (the numbers of ``moveit_msgs/MoveItErrorCodes``)."""
+
+    SUCCESS = 1
+    FAILURE = 99999
+    PLANNING_FAILED = -1
+    INVALID_MOTION_PLAN = -2
+    TIMED_OUT = -6
+    INVALID_MOTION_PLAN_REQUEST = -7
+    START_STATE_IN_COLLISION = -10
+    START_STATE_VIOLATES_PATH_CONSTRAINTS = -11
+    GOAL_IN_COLLISION = -12
+    GOAL_VIOLATES_PATH_CONSTRAINTS = -13
+    INVALID_GROUP_NAME = -15
+    INVALID_GOAL_CONSTRAINTS = -16
+    INVALID_ROBOT_STATE = -17
+    COLLISION_CHECKING_UNAVAILABLE = -22
+
+
+SERVICE_PLANNERS = ("lcbirrt_lpo", "lcbirrt", "latent_sampling", "cbirrt2", "precomputed_graph")
+"""Planners the service offers (the registry may hold more, e.g. benchmark peers)."""
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """The service's settings (the node's parameters; ``config/lpo_planner.yaml``).
+
+    Attributes:
+        scenarios: scenarios served (their models are loaded at start).
+        default_scenario: used when a request leaves ``scenario`` empty.
+        models_dir: folder holding ``<scenario>/`` model folders.
+        default_planner: used when a request leaves ``planner`` empty.
+        lpo_interval: LPO on every lpo_interval-th REACHED event when a request says 0 (>= 1).
+        gamma: MoveNodeZ step (paper Algorithm 3; 0.8). n_max: MoveNodeZ steps (10).
+        default_planning_time_s: search budget when a request says 0, seconds.
+        max_planning_time_s: largest budget a request may ask for, seconds.
+        velocity_scaling, acceleration_scaling: factors in (0, 1] on the Panda's limits.
+        map_timeout_s: a map older than this (since it arrived) is stale; 0: never stale.
+        include_fixed_objects: check the scenario's fixed objects (shelf / tables) exactly too.
+        seed: default seed; 0 draws a fresh one per request.
+        warm_up: run every network once at start so the first request is not slow.
+    """
+
+    scenarios: tuple[str, ...] = SCENARIO_NAMES
+    default_scenario: str = "panda_orientation"
+    models_dir: Path = DEFAULT_MODELS_ROOT
+    default_planner: str = "lcbirrt_lpo"
+    lpo_interval: int = 5
+    gamma: float = 0.8
+    n_max: int = 10
+    default_planning_time_s: float = 10.0
+    max_planning_time_s: float = 120.0
+    velocity_scaling: float = 1.0
+    acceleration_scaling: float = 1.0
+    map_timeout_s: float = 0.0
+    include_fixed_objects: bool = True
+    seed: int = 0
+    warm_up: bool = True
+
+    def __post_init__(self) -> None:
+        scenarios = tuple(self.scenarios)
+        object.__setattr__(self, "scenarios", scenarios)
+        object.__setattr__(self, "models_dir", Path(self.models_dir))
+        unknown = [s for s in scenarios if s not in SCENARIO_NAMES]
+        if not scenarios or unknown:
+            raise ValueError(f"scenarios must be a non-empty subset of {list(SCENARIO_NAMES)}, got {list(scenarios)}")
+        if self.default_scenario not in scenarios:
+            raise ValueError(f"default_scenario {self.default_scenario!r} is not among the served scenarios {list(scenarios)}")
+        if self.default_planner not in SERVICE_PLANNERS:
+            raise ValueError(f"default_planner {self.default_planner!r} is not one of {list(SERVICE_PLANNERS)}")
+        if int(self.lpo_interval) < 1:
+            raise ValueError(f"lpo_interval must be >= 1, got {self.lpo_interval}")
+        if not (math.isfinite(self.gamma) and self.gamma > 0) or int(self.n_max) < 1:
+            raise ValueError(f"gamma must be > 0 and n_max >= 1, got {self.gamma}, {self.n_max}")
+        if not (0 < self.default_planning_time_s <= self.max_planning_time_s < math.inf):
+            raise ValueError("need 0 < default_planning_time_s <= max_planning_time_s (finite), got "
+                             f"{self.default_planning_time_s}, {self.max_planning_time_s}")
+        for name in ("velocity_scaling", "acceleration_scaling"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ValueError(f"{name} must lie in (0, 1], got {getattr(self, name)}")
+        if not (math.isfinite(self.map_timeout_s) and self.map_timeout_s >= 0):
+            raise ValueError(f"map_timeout_s must be >= 0 (0: never stale), got {self.map_timeout_s}")
+        if not 0 <= int(self.seed) < 2**32:
+            raise ValueError(f"seed must lie in [0, 2^32), got {self.seed}")
+
+
+@dataclass
+class PlanRequest:
+    """One request, as the wire gives it (zero / empty fields mean "the default").
+
+    Attributes:
+        scenario, planner: names ("" for the defaults).
+        condition: c in the scenario's units, shape (l,) (empty: the scenario's default).
+        start_names, start_positions, goal_names, goal_positions: joint states (rad), any order.
+        lpo_interval: >= 0 (0: default). allowed_planning_time_s: >= 0 (0: default), seconds.
+        seed: 0 for the default.
+    """
+
+    start_names: Sequence[str]
+    start_positions: Sequence[float]
+    goal_names: Sequence[str]
+    goal_positions: Sequence[float]
+    scenario: str = ""
+    planner: str = ""
+    condition: Sequence[float] = ()
+    lpo_interval: int = 0
+    allowed_planning_time_s: float = 0.0
+    seed: int = 0
+
+
+@dataclass
+class PlanOutcome:
+    """What the service answers.
+
+    Attributes:
+        error_code: an ``ErrorCode``; SUCCESS exactly when ``result`` holds a verified path.
+        message: what happened (names the bad field on a request error).
+        scenario, planner, seed: what was used (defaults resolved; "" / 0 when not reached).
+        joint_names: the scenario's joint order (the trajectory's columns).
+        result: the planner's result (None when the request was rejected before planning).
+        total_time_s: wall time of the whole request (validation, planner set-up, plan), s.
+        frame_id: the frame of the map planned against.
+    """
+
+    error_code: ErrorCode
+    message: str
+    scenario: str = ""
+    planner: str = ""
+    seed: int = 0
+    joint_names: tuple[str, ...] = ()
+    result: PlanResult | None = None
+    total_time_s: float = 0.0
+    frame_id: str = ""
+
+    @property
+    def success(self) -> bool:
+        return self.error_code is ErrorCode.SUCCESS
+
+
+class RequestError(ValueError):
+    """A request the service rejects before planning, with its error code."""
+
+    def __init__(self, code: ErrorCode, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+_STATUS_CODES = {
+    PlanStatus.SOLVED: ErrorCode.SUCCESS,
+    PlanStatus.TIMED_OUT: ErrorCode.TIMED_OUT,
+    PlanStatus.FAILED: ErrorCode.PLANNING_FAILED,
+    PlanStatus.INVALID_PATH: ErrorCode.INVALID_MOTION_PLAN,
+}
+
+
+def _endpoint_code(result: PlanResult) -> ErrorCode:
+    start = result.status is PlanStatus.START_INVALID
+    if result.endpoint_issue == "collision":
+        return ErrorCode.START_STATE_IN_COLLISION if start else ErrorCode.GOAL_IN_COLLISION
+    return ErrorCode.START_STATE_VIOLATES_PATH_CONSTRAINTS if start else ErrorCode.GOAL_VIOLATES_PATH_CONSTRAINTS
+
+
+@dataclass
+class _Resolved:
+    scenario: Scenario
+    planner: str
+    interval: int
+    time_limit_s: float
+    seed: int
+    condition: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+
+
+@dataclass
+class PlanningService:
+    """Scenarios and their models, loaded once; plans requests against map snapshots.
+
+    Args:
+        config: the settings. Loading raises ``ModelError`` (a ValueError) naming the missing,
+            truncated or mismatched model file.
+    """
+
+    config: ServiceConfig = field(default_factory=ServiceConfig)
+
+    def __post_init__(self) -> None:
+        self.scenarios: dict[str, Scenario] = {name: load_scenario(name) for name in self.config.scenarios}
+        self.models: dict[str, ScenarioModels] = {
+            name: load_models(self.config.models_dir / name, s, ("cvae", "validity", "distance"))
+            for name, s in self.scenarios.items()
+        }
+        self._cache: dict[tuple, Planner] = {}
+        self._cache_sequence = -1
+        self.warm_up_time_s = self._warm_up() if self.config.warm_up else 0.0
+
+    def _warm_up(self) -> float:
+        """One forward pass of every network (first torch calls pay for allocation), seconds."""
+        t0 = time.perf_counter()
+        for name, s in self.scenarios.items():
+            m = self.models[name]
+            c = torch.as_tensor(np.tile(s.constraint.default_condition, (8, 1)), dtype=torch.float32).reshape(8, -1)
+            with torch.no_grad():
+                z = torch.zeros(8, s.latent_dim)
+                q = m.cvae.decode(z, c)
+                m.cvae.encode(q, c)
+                grid = torch.zeros((1, *s.grid.shape))
+                m.validity.encode(grid)
+                feat = m.distance.encode(grid)[0]
+            m.distance.gradient(feat, z, c)
+        return time.perf_counter() - t0
+
+    # ------------------------------------------------------------------------- validation
+    def resolve(self, request: PlanRequest) -> _Resolved:
+        """Defaults filled in and every field checked; raises ``RequestError``."""
+        cfg = self.config
+        name = request.scenario or cfg.default_scenario
+        if name not in self.scenarios:
+            raise RequestError(ErrorCode.INVALID_GROUP_NAME,
+                               f"unknown scenario {name!r}; this node serves {sorted(self.scenarios)}")
+        scenario = self.scenarios[name]
+        planner = request.planner or cfg.default_planner
+        if planner not in SERVICE_PLANNERS:
+            raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST,
+                               f"unknown planner {planner!r}; known: {', '.join(SERVICE_PLANNERS)}")
+        interval = int(request.lpo_interval)
+        if interval < 0:
+            raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST, f"lpo_interval must be >= 0 (0: default), got {interval}")
+        interval = interval or cfg.lpo_interval
+        t = float(request.allowed_planning_time_s)
+        if not math.isfinite(t) or t < 0:
+            raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST,
+                               f"allowed_planning_time must be a finite number of seconds >= 0 (0: default), got {t!r}")
+        if t > cfg.max_planning_time_s:
+            raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST,
+                               f"allowed_planning_time {t:g} s exceeds the node's maximum of {cfg.max_planning_time_s:g} s")
+        t = t or cfg.default_planning_time_s
+        seed = int(request.seed) or int(cfg.seed) or int(np.random.default_rng().integers(1, 2**32))
+        condition = np.asarray(request.condition, dtype=float).reshape(-1)
+        if condition.size == 0:
+            condition = np.array(scenario.constraint.default_condition, dtype=float).reshape(-1)
+        try:
+            condition = scenario.constraint.check_condition(condition)
+        except ValueError as exc:
+            raise RequestError(ErrorCode.INVALID_GOAL_CONSTRAINTS, f"condition: {exc} (scenario {name})") from None
+        states = []
+        for label, names, positions in (("start", request.start_names, request.start_positions),
+                                        ("goal", request.goal_names, request.goal_positions)):
+            try:
+                states.append(configuration_from_names(names, positions, scenario.robot.joint_names, label))
+            except ValueError as exc:
+                raise RequestError(ErrorCode.INVALID_ROBOT_STATE, str(exc)) from None
+        return _Resolved(scenario, planner, interval, t, seed, condition, states[0], states[1])
+
+    def check_snapshot(self, snapshot: MapSnapshot | None) -> None:
+        """Raise ``RequestError`` (COLLISION_CHECKING_UNAVAILABLE) without a usable map."""
+        if snapshot is None:
+            raise RequestError(ErrorCode.COLLISION_CHECKING_UNAVAILABLE,
+                               "no collision map (lpo_planner_msgs/VoxelGrid) received yet")
+        limit = self.config.map_timeout_s
+        if limit > 0 and snapshot.age_s() > limit:
+            raise RequestError(ErrorCode.COLLISION_CHECKING_UNAVAILABLE,
+                               f"the collision map is stale: received {snapshot.age_s():.1f} s ago, "
+                               f"limit map_timeout {limit:g} s")
+
+    # ---------------------------------------------------------------------------- planning
+    def planner_for(self, snapshot: MapSnapshot, scenario: Scenario, name: str, interval: int) -> Planner:
+        """A planner bound to ``snapshot`` (cached while the snapshot is current)."""
+        if snapshot.sequence != self._cache_sequence:
+            self._cache.clear()
+            self._cache_sequence = snapshot.sequence
+        key = (scenario.name, name, interval if name == "lcbirrt_lpo" else 0)
+        planner = self._cache.get(key)
+        if planner is None:
+            cfg = self.config
+            options = dict(velocity_scaling=cfg.velocity_scaling, acceleration_scaling=cfg.acceleration_scaling)
+            extra = {}
+            if name in LEARNED_PLANNERS:
+                extra["models"] = self.models[scenario.name]
+                if name != "latent_sampling":
+                    view = snapshot.views[scenario.name]
+                    extra.update(occupancy=view.occupancy, sdf=view.sdf)
+                    options.update(gamma=cfg.gamma, n_max=int(cfg.n_max))
+                    if name == "lcbirrt_lpo":
+                        options["interval"] = interval
+            planner = make_planner(name, scenario, (), **options, **extra)
+            planner.set_collision_map(snapshot.occupancy, snapshot.grid, cfg.include_fixed_objects)
+            self._cache[key] = planner
+        return planner
+
+    def plan(self, request: PlanRequest, snapshot: MapSnapshot | None) -> PlanOutcome:
+        """Validate and plan one request against ``snapshot``; never raises."""
+        t0 = time.perf_counter()
+        resolved = None
+        try:
+            resolved = self.resolve(request)
+            self.check_snapshot(snapshot)
+            planner = self.planner_for(snapshot, resolved.scenario, resolved.planner, resolved.interval)
+            result = planner.plan(resolved.start, resolved.goal, resolved.condition,
+                                  time_limit_s=resolved.time_limit_s, seed=resolved.seed)
+        except RequestError as exc:
+            return self._outcome(exc.code, str(exc), resolved, None, t0, snapshot)
+        except Exception as exc:  # a bug: report it, keep serving
+            return self._outcome(ErrorCode.FAILURE, f"internal error: {type(exc).__name__}: {exc}", resolved, None, t0,
+                                 snapshot)
+        if result.status in (PlanStatus.START_INVALID, PlanStatus.GOAL_INVALID):
+            code = _endpoint_code(result)
+        else:
+            code = _STATUS_CODES[result.status]
+        return self._outcome(code, result.message, resolved, result, t0, snapshot)
+
+    def _outcome(self, code: ErrorCode, message: str, resolved: _Resolved | None, result: PlanResult | None,
+                 t0: float, snapshot: MapSnapshot | None) -> PlanOutcome:
+        if resolved is None:
+            return PlanOutcome(code, message, total_time_s=time.perf_counter() - t0)
+        return PlanOutcome(code, message, resolved.scenario.name, resolved.planner, resolved.seed,
+                           tuple(resolved.scenario.robot.joint_names), result, time.perf_counter() - t0,
+                           snapshot.frame_id if snapshot is not None else "")
+

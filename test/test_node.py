@@ -1,0 +1,312 @@
+"""The ROS 2 node end to end: real rclpy, real DDS on loopback, the node in its own process.
+
+Each module run uses its own ROS_DOMAIN_ID, loopback-only discovery and a private ROS_LOG_DIR;
+every node process is stopped with SIGINT (SIGKILL after a timeout).
+"""
+
+import copy
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+
+from lpo_planner.geometry import GridSpec
+from lpo_planner.grid import voxelize_boxes
+from lpo_planner.problems import load_problem
+from lpo_planner.ros.client import NodeProcess, PlanClient, init_client_context, isolated_ros_environment
+from lpo_planner.ros.conversions import joint_trajectory_to_arrays, numpy_to_voxel_grid
+from lpo_planner.scenarios import load_scenario
+from lpo_planner_msgs.srv import PlanPath
+from sensor_msgs.msg import JointState
+from path_checks import independent_check
+
+R = PlanPath.Response
+CASES = {  # scenario: (committed problem, planner the node uses by default for it)
+    "panda_orientation": (3, "lcbirrt_lpo"),
+    "panda_dual": (1, "cbirrt2"),
+    "panda_dual_orientation": (1, "cbirrt2"),
+}
+FINE = 4
+"""Maps are published at 1/FINE of the model cell (the node resamples them for the networks)."""
+
+
+def fine_map(scenario, problem):
+    grid = GridSpec(scenario.grid.origin_m, scenario.grid.resolution_m / FINE, (32 * FINE,) * 3)
+    return voxelize_boxes(list(scenario.fixed_boxes) + list(problem.scene.boxes), grid), grid
+
+
+@pytest.fixture(scope="module")
+def ros(tmp_path_factory):
+    env = isolated_ros_environment(tmp_path_factory.mktemp("ros_log"))
+    init_client_context(env)
+    yield env
+    rclpy.shutdown()
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    return {name: load_scenario(name) for name in CASES}
+
+
+@pytest.fixture(scope="module")
+def node(ros, tmp_path_factory):
+    proc = NodeProcess(ros, tmp_path_factory.mktemp("node") / "node.log").start()
+    client = PlanClient()
+    ready = client.wait_for_node(90)
+    assert ready, proc.log()
+    yield proc, client
+    client.close()
+    assert proc.stop() == 0, proc.log()
+
+
+def _good(client, scenarios, name, **changes):
+    s = scenarios[name]
+    p = load_problem(s, CASES[name][0])
+    args = dict(scenario=name, condition=p.condition, allowed_planning_time=20.0, seed=11)
+    args.update(changes)
+    return client.request(s.robot.joint_names, p.start, p.goal, **args), p
+
+
+def _publish(client, scenarios, name):
+    s = scenarios[name]
+    occ, grid = fine_map(s, load_problem(s, CASES[name][0]))
+    client.publish_map(occ, grid)
+    return occ, grid
+
+
+def _wait_for_map(proc, sequence, timeout_s=20.0):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if f"map {sequence} from" in proc.log():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_no_map_yet_is_refused(node, scenarios):
+    proc, client = node
+    req, _ = _good(client, scenarios, "panda_orientation")
+    res = client.call(req)
+    assert not res.success and res.error_code == R.COLLISION_CHECKING_UNAVAILABLE, res.message
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_plans_every_scenario_and_publishes_the_trajectory(node, scenarios, name):
+    proc, client = node
+    before = len(client.trajectories)
+    sequence = proc.log().count(" from VoxelGrid") + 1
+    _publish(client, scenarios, name)
+    assert _wait_for_map(proc, sequence), proc.log()
+    # the default scenario's request leaves the scenario field empty
+    req, p = _good(client, scenarios, name, scenario="" if name == "panda_orientation" else name)
+    t0 = time.perf_counter()
+    res = client.call(req)
+    round_trip = time.perf_counter() - t0
+    assert res.success and res.error_code == R.SUCCESS, res.message
+    assert res.scenario == name and res.planner == CASES[name][1] and res.seed == 11
+    print(f"{name}: planning_time {res.planning_time:.3f} s (search {res.search_time:.3f}, check "
+          f"{res.check_time:.3f}), round trip {round_trip:.3f} s, {res.num_waypoints} waypoints")
+    assert round_trip >= res.planning_time >= res.search_time
+    s = scenarios[name]
+    for traj in (res.trajectory,):
+        names, t, q = joint_trajectory_to_arrays(traj)
+        assert names == list(s.robot.joint_names) and traj.header.frame_id == "world"
+        assert t[0] == 0.0 and np.all(np.diff(t) > 0) and len(t) == res.num_waypoints
+        independent_check(s, p, q)
+        v = np.array([pt.velocities for pt in traj.points])
+        assert np.all(np.abs(v) <= s.robot.velocity_limit_rad_s * (1 + 1e-6))
+        assert res.path_length == pytest.approx(np.linalg.norm(np.diff(q, axis=0), axis=1).sum())
+    assert client.wait_for_trajectories(before + 1), "no trajectory on planned_trajectory"
+    published = client.trajectories[-1]
+    assert joint_trajectory_to_arrays(published)[2].tolist() == q.tolist()
+
+
+def _bad_requests(client, scenarios):
+    """(label, request, expected error code)."""
+    s = scenarios["panda_orientation"]
+    good, p = _good(client, scenarios, "panda_orientation")
+    cases = []
+
+    def case(label, code, **edit):
+        req = copy.deepcopy(good)
+        for field, value in edit.items():
+            setattr(req, field, value)
+        cases.append((label, req, code))
+        return req
+
+    case("unknown scenario", R.INVALID_GROUP_NAME, scenario="panda_tripod")
+    case("unknown planner", R.INVALID_MOTION_PLAN_REQUEST, planner="rrt_star")
+    case("negative lpo_interval", R.INVALID_MOTION_PLAN_REQUEST, lpo_interval=-3)
+    case("negative planning time", R.INVALID_MOTION_PLAN_REQUEST, allowed_planning_time=-1.0)
+    case("NaN planning time", R.INVALID_MOTION_PLAN_REQUEST, allowed_planning_time=float("nan"))
+    case("planning time above the maximum", R.INVALID_MOTION_PLAN_REQUEST, allowed_planning_time=1e5)
+    case("condition of the wrong length", R.INVALID_GOAL_CONSTRAINTS, condition=[0.3])
+    names, pos = list(s.robot.joint_names), list(p.start)
+
+    def state(name_list, positions):
+        return JointState(name=list(name_list), position=[float(v) for v in positions])
+
+    case("missing joint", R.INVALID_ROBOT_STATE, start=state(names[:-1], pos[:-1]))
+    case("extra joint", R.INVALID_ROBOT_STATE, start=state(names + ["panda_finger_joint1"], pos + [0.01]))
+    case("duplicated joint", R.INVALID_ROBOT_STATE, start=state(names[:-1] + [names[0]], pos))
+    case("name / position lengths differ", R.INVALID_ROBOT_STATE, goal=state(names, pos[:-2]))
+    case("NaN position", R.INVALID_ROBOT_STATE, goal=state(names, pos[:3] + [float("nan")] + pos[4:]))
+    case("infinite position", R.INVALID_ROBOT_STATE, start=state(names, [float("inf")] + pos[1:]))
+    out = list(pos)
+    out[3] = s.robot.lower_rad[3] - 0.2
+    case("outside the joint limits", R.START_STATE_VIOLATES_PATH_CONSTRAINTS, start=state(names, out))
+    tilted = list(pos)
+    tilted[6] += 0.3  # the last joint turns the hand about its axis: the cup tilts
+    tilted[5] += 0.3
+    case("off the manifold (goal)", R.GOAL_VIOLATES_PATH_CONSTRAINTS, goal=state(names, tilted))
+    in_shelf = None
+    for k in range(60):  # a committed start of another scene that collides with this scene's map
+        other = load_problem(s, k)
+        checker = s.collision_checker(p.condition, list(p.scene.boxes))
+        if not checker.is_valid(other.start):
+            in_shelf = other.start
+            break
+    assert in_shelf is not None
+    case("start in collision", R.START_STATE_IN_COLLISION, start=state(names, list(in_shelf)))
+    case("goal in collision", R.GOAL_IN_COLLISION, goal=state(names, list(in_shelf)))
+    # reordered names are fine: the good request with its start names reversed
+    reordered = state(names[::-1], pos[::-1])
+    return cases, good, reordered
+
+
+def test_bad_requests_get_their_error_codes_and_the_node_keeps_serving(node, scenarios):
+    proc, client = node
+    _publish(client, scenarios, "panda_orientation")
+    sequence = proc.log().count(" from VoxelGrid")
+    assert _wait_for_map(proc, sequence)
+    cases, good, reordered = _bad_requests(client, scenarios)
+    for label, req, code in cases:
+        res = client.call(req)
+        assert res.error_code == code and not res.success, f"{label}: {res.error_code} {res.message}"
+        assert res.message and len(res.trajectory.points) == 0, label
+        print(f"{label:35s} -> {res.error_code}: {res.message}")
+    good.start = reordered
+    res = client.call(good)
+    assert res.success, res.message
+
+
+def test_bad_maps_are_rejected_and_the_previous_map_kept(node, scenarios):
+    proc, client = node
+    occ, grid = _publish(client, scenarios, "panda_orientation")
+    sequence = proc.log().count(" from VoxelGrid")
+    assert _wait_for_map(proc, sequence)
+    good_msg = numpy_to_voxel_grid(occ, grid.origin_m, grid.resolution_m, "world")
+    bad = []
+    for label, edit in [
+        ("resolution", lambda m: setattr(m, "resolution", 0.0)),
+        ("resolution", lambda m: setattr(m, "resolution", -0.01)),
+        ("entries", lambda m: setattr(m, "size_x", m.size_x - 1)),
+        ("origin must be finite", lambda m: setattr(m.origin, "x", float("nan"))),
+        ("exceeds the limit", lambda m: (setattr(m, "size_x", 2**20), setattr(m, "size_y", 2**20))),
+        ("sizes must all be > 0", lambda m: setattr(m, "size_z", 0)),
+        ("frame", lambda m: setattr(m.header, "frame_id", "camera_link")),
+    ]:
+        msg = copy.deepcopy(good_msg)
+        edit(msg)
+        client.map_pub.publish(msg)  # one at a time: the latched topic keeps only the newest
+        bad.append(label)
+        end = time.monotonic() + 20
+        while proc.log().count("rejected VoxelGrid") < len(bad) and time.monotonic() < end:
+            client.spin_for(0.05)
+    rejected = [line for line in proc.log().splitlines() if "rejected VoxelGrid" in line]
+    assert len(rejected) == len(bad), proc.log()[-3000:]
+    for label, line in zip(bad, rejected):
+        assert label in line and f"keeping map {sequence}" in line, line
+    req, _ = _good(client, scenarios, "panda_orientation")
+    assert client.call(req).success
+
+
+def test_two_clients_at_once_and_a_map_update_during_a_plan(node, scenarios):
+    """Requests run one after the other (each answered correctly); a map arriving during a
+    plan is installed at once, while the plan keeps the snapshot it started with."""
+    proc, client = node
+    _publish(client, scenarios, "panda_orientation")
+    sequence = proc.log().count(" from VoxelGrid")
+    assert _wait_for_map(proc, sequence)
+    s = scenarios["panda_orientation"]
+    hard = load_problem(s, 4)  # LCBiRRT-LPO does not solve it within 4 s (here: 10 s)
+    other = PlanClient(name="second_client")
+    assert other.wait_for_node(30)
+    slow = client.request(s.robot.joint_names, hard.start, hard.goal, allowed_planning_time=4.0, seed=1)
+    # the slow request's scene differs from the published map: plan it against its own map first
+    occ_hard, grid = fine_map(s, hard)
+    client.publish_map(occ_hard, grid)
+    assert _wait_for_map(proc, sequence + 1)
+    fast, _ = _good(client, scenarios, "panda_orientation")
+    results = {}
+
+    def call_slow():
+        results["slow"] = client.call(slow)
+
+    thread = threading.Thread(target=call_slow)
+    t0 = time.monotonic()
+    thread.start()
+    time.sleep(1.0)  # the slow plan is running
+    occ, grid3 = fine_map(s, load_problem(s, 3))
+    other.publish_map(occ, grid3)  # a new map, from the second client, during the plan
+    map_seen = _wait_for_map(proc, sequence + 2, timeout_s=2.5)
+    t_map = time.monotonic() - t0
+    results["fast"] = other.call(fast)  # queued behind the slow one
+    thread.join(60)
+    other.close()
+    assert map_seen and t_map < 3.9, f"map installed {t_map:.2f} s after the slow request"
+    assert results["slow"].error_code == R.TIMED_OUT, results["slow"].message
+    assert results["fast"].success, results["fast"].message  # planned on the newest map (problem 3's scene)
+
+
+@pytest.fixture()
+def fresh_node(ros, tmp_path):
+    procs = []
+
+    def start(namespace="fresh", **parameters):
+        proc = NodeProcess(ros, tmp_path / f"node{len(procs)}.log", parameters, namespace=namespace).start()
+        procs.append(proc)
+        return proc
+
+    yield start
+    for proc in procs:
+        proc.stop(5)
+
+
+def test_map_published_before_the_node_starts_arrives_and_goes_stale(fresh_node, scenarios):
+    client = PlanClient(namespace="latched", name="latched_client")
+    try:
+        _publish(client, scenarios, "panda_orientation")  # latched, no subscriber yet
+        client.spin_for(0.5)
+        proc = fresh_node(namespace="latched", map_timeout=6.0, scenarios=["panda_orientation"])
+        assert client.wait_for_node(90), proc.log()
+        assert _wait_for_map(proc, 1), proc.log()
+        req, _ = _good(client, scenarios, "panda_orientation")
+        res = client.call(req)
+        assert res.success, res.message
+        time.sleep(6.5)
+        res = client.call(req)
+        assert res.error_code == R.COLLISION_CHECKING_UNAVAILABLE and "stale" in res.message, res.message
+    finally:
+        client.close()
+
+
+def test_missing_model_stops_the_node_with_a_message(fresh_node, tmp_path):
+    proc = fresh_node(models_dir=str(tmp_path / "no_models"))
+    assert proc.process.wait(60) == 2
+    log = proc.log()
+    assert "cannot start" in log and "no_models" in log, log
+
+
+def test_sigterm_stops_the_node_cleanly(fresh_node):
+    proc = fresh_node(scenarios=["panda_orientation"])
+    client = PlanClient(namespace="fresh", name="sigterm_client")
+    try:
+        assert client.wait_for_node(90), proc.log()
+    finally:
+        client.close()
+    proc.process.send_signal(signal.SIGTERM)
+    assert proc.process.wait(20) == 0, proc.log()
