@@ -2,6 +2,7 @@
 
 Subcommands:
     bench-core   print the median time per call of the non-learned core on this machine
+    bench        benchmark the planners and the OMPL peer on the committed problems (CSV, tables, plots)
     demo         the strongest end-to-end demonstration the code has so far
     plan         plan one committed benchmark problem and print what happened
     generate     write a scenario's data set (manifold set, scenes, distance-label inputs)
@@ -37,6 +38,34 @@ def cmd_bench_core(args: argparse.Namespace) -> int:
     _print_rows("kinematics, constraints, projection", core_timings())
     _print_rows("collision (Coal)", collision_timings())
     _print_rows("signed distance field", sdf_timings())
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import torch
+
+    from .bench.planners import DEFAULT_TIME_LIMIT_S, QUICK_PROBLEMS, QUICK_TIME_LIMIT_S, BenchConfig, run_benchmark
+    from .bench.report import write_reports
+    from .bench.timing import machine_description
+
+    torch.set_num_threads(1)  # as bench-core: one thread on a busy 2-core machine
+    problems = args.problems if args.problems is not None else (QUICK_PROBLEMS if args.quick else 100)
+    limit = args.time_limit if args.time_limit is not None else (QUICK_TIME_LIMIT_S if args.quick else DEFAULT_TIME_LIMIT_S)
+    config = BenchConfig(scenarios=tuple(args.scenario), rows=tuple(args.planner or ()), problems=problems,
+                         time_limit_s=limit, seeds=args.seeds, out_dir=Path(args.out),
+                         models_root=Path(args.models) if args.models else None, progress=not args.no_progress)
+    result = run_benchmark(config)
+    machine = machine_description()
+    written = write_reports(result, machine)
+    print(f"machine: {machine}")
+    print(f"{len(result.records)} runs -> {result.csv_path}")
+    for path in written:
+        if path.suffix == ".md":
+            print(f"\n{path}:\n" + path.read_text().split("\n\n", 1)[1])
+        else:
+            print(f"plot: {path}")
     return 0
 
 
@@ -222,6 +251,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("bench-core", help="time the non-learned core (FK, constraints, projection, Coal, SDF)")
     p.set_defaults(func=cmd_bench_core)
+    p = sub.add_parser("bench", help="benchmark the planners (and OMPL) on the committed problems")
+    p.add_argument("--scenario", nargs="+", default=["panda_orientation", "panda_dual", "panda_dual_orientation"])
+    p.add_argument("--planner", nargs="+", default=None,
+                   help="rows: labels (e.g. lcbirrt_lpo_i5) or planner names (lcbirrt_lpo: all intervals); default all")
+    p.add_argument("--problems", type=int, default=None, help="problems per scenario (default 100; --quick 10)")
+    p.add_argument("--time-limit", type=float, default=None, help="seconds per run (default 60; --quick 5)")
+    p.add_argument("--seeds", type=int, default=1, help="seeds per problem (default 1)")
+    p.add_argument("--out", default="bench_results", help="output folder (default bench_results/)")
+    p.add_argument("--quick", action="store_true", help="10 problems per scenario, 5 s limit")
+    p.add_argument("--models", default=None, help="models root for the learned planners (default: the shipped models/)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_bench)
     p = sub.add_parser("make-problems", help="(re)write the committed benchmark problem sets")
     p.add_argument("--scenario", nargs="+", default=["panda_orientation", "panda_dual", "panda_dual_orientation"])
     p.add_argument("--n", type=int, default=100, help="problems per scenario (default 100)")

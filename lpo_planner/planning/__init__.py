@@ -5,6 +5,7 @@ Layout (one module per concept):
     result.py    PlanStatus, PlanResult
     base.py      Planner (input checks, time limit, verify + shortcut + timing), registry
     cbirrt2.py   CBiRRT2 (Berenson et al.), PrecomputedGraph
+    ompl_peer.py OMPL ProjectedStateSpace + RRTConnect (the benchmark peer)
     verify.py    verify_path, densify
     shortcut.py  shortcut_path (geodesic shortcuts on the manifold)
     timing.py    time_parameterize, TimedTrajectory
@@ -24,6 +25,7 @@ from .timing import LimitCheck, TimedTrajectory, panda_acceleration_limits, time
 from .verify import VerificationResult, densify, verify_path
 from .latent_sampling import LatentSampling  # registers "latent_sampling"
 from .lcbirrt import LCBiRRT, LCBiRRTLPO, LCBiRRTLPOOptions, LCBiRRTOptions  # registers "lcbirrt", "lcbirrt_lpo"
+from .ompl_peer import OmplRRTConnect, OmplRRTConnectOptions  # registers "ompl_rrtconnect"
 
 __all__ = [
     "PLANNERS", "Planner", "PlannerOptions", "SearchContext", "SearchOutcome", "SearchStats", "make_planner",
@@ -31,4 +33,5 @@ __all__ = [
     "PlanStatus", "path_length_rad", "ShortcutResult", "shortcut_path", "LimitCheck", "TimedTrajectory",
     "panda_acceleration_limits", "time_parameterize", "VerificationResult", "densify", "verify_path",
     "LatentSampling", "LCBiRRT", "LCBiRRTLPO", "LCBiRRTOptions", "LCBiRRTLPOOptions",
+    "OmplRRTConnect", "OmplRRTConnectOptions",
 ]

@@ -1,0 +1,218 @@
+"""The planner benchmark (issue 7): every planner row on the committed problems, one CSV row per run.
+
+A *row* is a registered planner with fixed options under a label (the paper's table rows):
+``cbirrt2``, ``precomputed_graph``, ``latent_sampling``, ``lcbirrt``, ``lcbirrt_lpo_i{2,5,10,30}``
+(LCBiRRT-LPO with LPO every 2, 5, 10, 30 Reached events) and ``ompl_rrtconnect`` (OMPL's
+ProjectedStateSpace + RRTConnect). Each row plans problems ``0 .. n-1`` of a scenario's
+committed set (``lpo_planner/problem_sets``) with seeds ``0 .. K-1`` under the same time limit;
+planners are built per problem by ``planning.factory.planner_for_problem`` (outside the timing;
+learned rows load the shipped models). Runs go to ``runs.csv`` as they finish, so an
+interrupted benchmark keeps what it measured; ``report.py`` writes the summaries and plots.
+
+Usage::
+
+    result = run_benchmark(BenchConfig(scenarios=("panda_orientation",), rows=("cbirrt2",),
+                                       problems=3, time_limit_s=20.0, out_dir=Path("bench_out")))
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+SCENARIOS = ("panda_orientation", "panda_dual", "panda_dual_orientation")
+"""The paper's three scenarios, in its order."""
+LPO_INTERVALS = (2, 5, 10, 30)
+"""LCBiRRT-LPO check intervals of the paper's table."""
+QUICK_PROBLEMS = 10
+"""Problems per scenario in quick mode."""
+QUICK_TIME_LIMIT_S = 5.0
+"""Time limit per run in quick mode, seconds."""
+DEFAULT_TIME_LIMIT_S = 60.0
+"""Time limit per run in full mode, seconds (the paper used 300 s)."""
+
+
+@dataclass(frozen=True)
+class PlannerRow:
+    """One row of the table: a registered planner with options.
+
+    Attributes:
+        label: the row's name in the CSV, tables and plots.
+        planner: registry name (``planning.PLANNERS``).
+        options: keyword arguments for ``planner_for_problem`` (planner options).
+    """
+
+    label: str
+    planner: str
+    options: tuple[tuple[str, object], ...] = ()
+
+
+DEFAULT_ROWS: tuple[PlannerRow, ...] = (
+    PlannerRow("cbirrt2", "cbirrt2"),
+    PlannerRow("precomputed_graph", "precomputed_graph"),
+    PlannerRow("latent_sampling", "latent_sampling"),
+    PlannerRow("lcbirrt", "lcbirrt"),
+    *(PlannerRow(f"lcbirrt_lpo_i{k}", "lcbirrt_lpo", (("interval", k),)) for k in LPO_INTERVALS),
+    PlannerRow("ompl_rrtconnect", "ompl_rrtconnect"),
+)
+"""Every row of the paper's table plus the OMPL peer, in table order."""
+
+
+def select_rows(names: Sequence[str] | None) -> tuple[PlannerRow, ...]:
+    """The rows named by labels or planner names (a planner name selects all its rows, e.g.
+    ``lcbirrt_lpo`` the four intervals), in table order; None or empty: every row. Raises
+    ValueError naming an unknown one."""
+    if not names:
+        return DEFAULT_ROWS
+    known = {r.label for r in DEFAULT_ROWS} | {r.planner for r in DEFAULT_ROWS}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ValueError(f"unknown planner row(s) {', '.join(unknown)}; known: {', '.join(r.label for r in DEFAULT_ROWS)}"
+                         " (or a planner name for all its rows)")
+    wanted = set(names)
+    return tuple(r for r in DEFAULT_ROWS if r.label in wanted or r.planner in wanted)
+
+
+@dataclass
+class BenchConfig:
+    """What to run.
+
+    Attributes:
+        scenarios: scenario names.
+        rows: planner rows (labels or planner names, see ``select_rows``); empty: all.
+        problems: problems per scenario (the first ``problems`` of the committed set).
+        time_limit_s: limit of each planning call, seconds.
+        seeds: seeds per problem (0 .. seeds-1).
+        out_dir: output folder (created).
+        models_root: models for the learned rows (None: the shipped ``models/``).
+        progress: show a tqdm progress bar.
+    """
+
+    scenarios: Sequence[str] = SCENARIOS
+    rows: Sequence[str] = ()
+    problems: int = 100
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
+    seeds: int = 1
+    out_dir: Path = Path("bench_results")
+    models_root: Path | None = None
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.problems < 1 or self.seeds < 1:
+            raise ValueError(f"problems and seeds must be >= 1, got {self.problems} and {self.seeds}")
+        if not self.time_limit_s > 0:
+            raise ValueError(f"time_limit_s must be positive, got {self.time_limit_s}")
+        unknown = [s for s in self.scenarios if s not in SCENARIOS]
+        if unknown:
+            raise ValueError(f"unknown scenario(s) {', '.join(unknown)}; known: {', '.join(SCENARIOS)}")
+
+
+@dataclass
+class RunRecord:
+    """One planning call (one CSV row). Times in seconds, lengths in radians; ``status`` is a
+    ``PlanStatus`` value, or ``unavailable`` (the planner could not be built, e.g. a missing
+    model) or ``error`` (it raised; the message has the exception)."""
+
+    scenario: str
+    problem: int
+    planner: str
+    seed: int
+    status: str
+    planning_time_s: float = 0.0
+    search_time_s: float = 0.0
+    check_time_s: float = 0.0
+    shortcut_time_s: float = 0.0
+    setup_time_s: float = 0.0
+    path_length_rad: float = 0.0
+    iterations: int = 0
+    replans: int = 0
+    moved_waypoints: int = 0
+    moves_succeeded: int = 0
+    tree_start: int = 0
+    tree_goal: int = 0
+    wall_time_s: float = 0.0
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        return self.status == "solved"
+
+
+CSV_COLUMNS = tuple(f.name for f in dataclasses.fields(RunRecord))
+"""Columns of ``runs.csv``, in order."""
+
+
+@dataclass
+class BenchResult:
+    """What ``run_benchmark`` measured: the config, every run and the CSV's path."""
+
+    config: BenchConfig
+    records: list[RunRecord] = field(default_factory=list)
+    csv_path: Path | None = None
+
+
+def _record(scenario: str, index: int, row: PlannerRow, seed: int, result, wall_s: float) -> RunRecord:
+    """A CSV row from a ``PlanResult``."""
+    trees = tuple(result.tree_sizes) + (0, 0)
+    return RunRecord(
+        scenario, index, row.label, seed, result.status.value, result.planning_time_s, result.search_time_s,
+        result.check_time_s, result.shortcut_time_s, result.setup_time_s,
+        result.path_length_rad if result.success else 0.0, result.iterations, result.replans,
+        result.moved_waypoints, result.moves_succeeded, int(trees[0]), int(trees[1]), wall_s,
+        result.message.replace("\n", " ")[:300])
+
+
+def run_benchmark(config: BenchConfig) -> BenchResult:
+    """Run every (scenario, problem, row, seed) of ``config``; write ``out_dir/runs.csv`` row by
+    row. A row that cannot be built for a problem is recorded as ``unavailable``; a planner that
+    raises is recorded as ``error`` and the benchmark goes on."""
+    from tqdm import tqdm
+
+    from ..planning.factory import planner_for_problem
+    from ..problems import load_problem, load_problem_set
+    from ..scenarios import load_scenario
+
+    rows = select_rows(config.rows)
+    out = Path(config.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = BenchResult(config, csv_path=out / "runs.csv")
+    sets = {name: load_problem_set(name) for name in config.scenarios}
+    counts = {name: min(config.problems, len(ps)) for name, ps in sets.items()}
+    total = sum(counts.values()) * len(rows) * config.seeds
+    with open(result.csv_path, "w", newline="") as f, tqdm(total=total, unit="run", disable=not config.progress) as bar:
+        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        writer.writeheader()
+        for name in config.scenarios:
+            scenario = load_scenario(name)
+            for index in range(counts[name]):
+                problem = load_problem(scenario, index, sets[name])
+                for row in rows:
+                    bar.set_description(f"{name} #{index} {row.label}")
+                    try:
+                        planner = planner_for_problem(row.planner, scenario, problem, config.models_root,
+                                                      **dict(row.options))
+                    except (ValueError, FileNotFoundError) as exc:
+                        planner, why = None, f"{type(exc).__name__}: {exc}"
+                    for seed in range(config.seeds):
+                        t0 = time.perf_counter()
+                        if planner is None:
+                            rec = RunRecord(name, index, row.label, seed, "unavailable", message=why[:300])
+                        else:
+                            try:
+                                plan = planner.plan(problem.start, problem.goal, problem.condition,
+                                                    time_limit_s=config.time_limit_s, seed=seed)
+                                rec = _record(name, index, row, seed, plan, time.perf_counter() - t0)
+                            except Exception as exc:  # noqa: BLE001 (a benchmark of hours must not die on one run)
+                                rec = RunRecord(name, index, row.label, seed, "error",
+                                                wall_time_s=time.perf_counter() - t0,
+                                                message=f"{type(exc).__name__}: {exc}"[:300])
+                        result.records.append(rec)
+                        writer.writerow(dataclasses.asdict(rec))
+                        f.flush()
+                        bar.set_postfix_str(f"{rec.status} {rec.planning_time_s:.2f} s")
+                        bar.update(1)
+    return result

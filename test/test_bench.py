@@ -1,0 +1,96 @@
+"""The planner benchmark (issue 7): a tiny ``lpo-planner bench`` run writes a well-formed CSV,
+markdown table and plot; the OMPL peer (ProjectedStateSpace + RRTConnect) solves an easy
+committed problem and its path passes the independent check.
+
+Run time here: about 15 s (the tiny bench 5-12 s, the OMPL problem 0.3-1 s).
+"""
+
+import csv
+import math
+
+import pytest
+from path_checks import independent_check
+
+from lpo_planner.bench.planners import CSV_COLUMNS, DEFAULT_ROWS, RunRecord, select_rows
+from lpo_planner.bench.report import markdown_table, summarize
+from lpo_planner.cli import main
+from lpo_planner.planning import PLANNERS, PlanStatus, make_planner
+from lpo_planner.problems import load_problem
+from lpo_planner.scenarios import load_scenario
+
+OMPL_EASY_PROBLEM = 3
+"""panda_orientation problem the OMPL peer solves in 0.2-1 s here (seeds 0-4; problems 0, 1 and 5
+take 3-6 s, 2 and 4 more than 10 s)."""
+
+
+def test_tiny_bench_writes_csv_table_and_plot(tmp_path):
+    out = tmp_path / "bench"
+    rc = main(["bench", "--scenario", "panda_orientation", "--planner", "cbirrt2", "ompl_rrtconnect",
+               "--problems", "2", "--time-limit", "3", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    with open(out / "runs.csv", newline="") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == CSV_COLUMNS
+        rows = list(reader)
+    assert len(rows) == 4  # 2 problems x 2 planners x 1 seed
+    assert {(r["problem"], r["planner"]) for r in rows} == {(p, n) for p in "01" for n in ("cbirrt2", "ompl_rrtconnect")}
+    statuses = {s.value for s in PlanStatus}
+    for r in rows:
+        assert r["scenario"] == "panda_orientation" and r["seed"] == "0"
+        assert r["status"] in statuses, r
+        planning, search, check = (float(r[k]) for k in ("planning_time_s", "search_time_s", "check_time_s"))
+        assert 0.0 <= search and 0.0 <= check and search + check <= planning + 1e-6
+        assert planning <= 3.0 + 2.5  # limit plus verification / shortcut slack
+        assert (float(r["path_length_rad"]) > 0.0) == (r["status"] == "solved")
+        assert int(r["tree_start"]) >= 1 and int(r["tree_goal"]) >= 1
+    assert any(r["status"] == "solved" for r in rows if r["planner"] == "cbirrt2")
+
+    table = (out / "panda_orientation.md").read_text()
+    assert "machine:" in table and "commit:" in table
+    lines = [line for line in table.splitlines() if line.startswith("|")]
+    assert lines[0].startswith("| planner | runs | success | mean +- std (s) | median (s)")
+    assert len(lines) == 4 and lines[2].startswith("| cbirrt2 | 2 |") and lines[3].startswith("| ompl_rrtconnect | 2 |")
+    assert all(line.count("|") == lines[0].count("|") for line in lines)
+    png = (out / "panda_orientation_time_split.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+
+
+def test_rows_and_summary_statistics():
+    labels = [r.label for r in DEFAULT_ROWS]
+    assert labels == ["cbirrt2", "precomputed_graph", "latent_sampling", "lcbirrt", "lcbirrt_lpo_i2", "lcbirrt_lpo_i5",
+                      "lcbirrt_lpo_i10", "lcbirrt_lpo_i30", "ompl_rrtconnect"]
+    assert all(r.planner in PLANNERS for r in DEFAULT_ROWS)
+    assert [r.label for r in select_rows(["ompl_rrtconnect", "lcbirrt_lpo"])] == labels[4:]
+    assert dict(select_rows(["lcbirrt_lpo_i10"])[0].options) == {"interval": 10}
+    with pytest.raises(ValueError, match="unknown planner row"):
+        select_rows(["rrt_star"])
+
+    def run(planner, k, status, t, replans=0, moved=0, ok=0):
+        return RunRecord("s", k, planner, 0, status, planning_time_s=t, search_time_s=t / 2, check_time_s=t / 4,
+                         path_length_rad=1.0 if status == "solved" else 0.0, replans=replans, moved_waypoints=moved,
+                         moves_succeeded=ok)
+
+    records = [run("lcbirrt", 0, "solved", 1.0, replans=4), run("lcbirrt", 1, "solved", 3.0, replans=2),
+               run("lcbirrt_lpo_i5", 0, "solved", 2.0, replans=1, moved=10, ok=8),
+               run("lcbirrt_lpo_i5", 1, "timed_out", 5.0, replans=1, moved=10, ok=4)]
+    plain, lpo = summarize(records)["s"]
+    assert plain.success_rate == 1.0 and plain.mean_time_s == 2.0 and plain.median_time_s == 2.0
+    assert plain.std_time_s == pytest.approx(math.sqrt(2.0)) and plain.mean_search_s == 1.0
+    assert lpo.success_rate == 0.5 and lpo.mean_time_s == 2.0 and lpo.std_time_s == 0.0
+    assert lpo.move_success_rate == pytest.approx(0.6) and lpo.replans_avoided == pytest.approx(2.0)
+    assert math.isnan(plain.replans_avoided)
+    table = markdown_table([plain, lpo])
+    assert "| lcbirrt_lpo_i5 | 2 | 50% | 2.000 +- 0.000 |" in table and "| 60% | 2.0 |" in table
+
+
+def test_ompl_peer_solves_an_easy_problem_and_the_path_verifies():
+    scenario = load_scenario("panda_orientation")
+    problem = load_problem(scenario, OMPL_EASY_PROBLEM)
+    planner = make_planner("ompl_rrtconnect", scenario, problem.scene.boxes)
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=20.0, seed=0)
+    print(result.summary())
+    assert result.success, result.message
+    assert result.planner == "ompl_rrtconnect" and "exact solution" in result.message
+    assert len(result.tree_sizes) == 2 and min(result.tree_sizes) >= 1
+    independent_check(scenario, problem, result.path)
+    assert result.trajectory is not None and result.trajectory.check_limits()
