@@ -1,11 +1,14 @@
-"""The ``lpo-planner`` command: a thin adapter over the core (no ROS import here).
+"""The ``lpo-planner`` command: a thin adapter over the core (ROS is imported only by the
+subcommands that talk to the node: demo, publish-map).
 
 Subcommands:
     bench-core   print the median time per call of the non-learned core on this machine
     bench        benchmark the planners and the OMPL peer on the committed problems (CSV, tables, plots)
-    demo         the strongest end-to-end demonstration the code has so far
+    demo         start the ROS node, publish held-out scenes, plan, check and draw the plans
     plan         plan one committed benchmark problem and print what happened
     generate     write a scenario's data set (manifold set, scenes, distance-label inputs)
+    publish-map  latch a committed scene's VoxelGrid for the node (a stand-in sensor pipeline)
+    service-call print the exact ros2 service call for a committed problem
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+SCENARIO_CHOICES = ("panda_orientation", "panda_dual", "panda_dual_orientation")
 
 
 def _print_rows(title: str, rows) -> None:
@@ -70,9 +75,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    from pathlib import Path
 
-    return run_demo(seed=args.seed)
+    from .ros.demo import run_demo  # the demo drives the ROS node: the one ROS import of the CLI
+
+    return run_demo(out_png=Path(args.out), time_limit_s=args.time_limit, seed=args.seed)
+
+
+def cmd_publish_map(args: argparse.Namespace) -> int:
+    from .ros.tools import publish_map
+
+    return publish_map(args.scenario, args.problem, args.topic, args.subdivision, args.frame, args.duration)
+
+
+def cmd_service_call(args: argparse.Namespace) -> int:
+    from .ros.tools import service_call_text
+
+    print(service_call_text(args.scenario, args.problem, args.planner, args.time, args.service))
+    return 0
 
 
 def cmd_make_problems(args: argparse.Namespace) -> int:
@@ -305,9 +325,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="save the timed path to FILE (.npz or .json)")
     p.add_argument("--models", default=None, help="models root for the learned planners (default: the shipped models/)")
     p.set_defaults(func=cmd_plan)
-    p = sub.add_parser("demo", help="run the demonstration")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p = sub.add_parser("demo", help="start the node, publish held-out scenes, plan, check, draw (PNG)")
+    p.add_argument("--seed", type=int, default=1, help="planner seed (default 1)")
+    p.add_argument("--time-limit", type=float, default=20.0, help="planning time per request, s (default 20)")
+    p.add_argument("--out", default="demo_plan.png", help="picture of the plans (default demo_plan.png)")
     p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("publish-map", help="latch a committed scene's VoxelGrid for the node (a stand-in sensor)")
+    p.add_argument("--scenario", default="panda_orientation", choices=SCENARIO_CHOICES)
+    p.add_argument("--problem", type=int, default=3, help="committed problem index (default 3)")
+    p.add_argument("--topic", default="voxel_map")
+    p.add_argument("--subdivision", type=int, default=4, help="map cell = model cell / this (default 4)")
+    p.add_argument("--frame", default="world")
+    p.add_argument("--duration", type=float, default=0.0, help="stop after this many s (default: Ctrl-C)")
+    p.set_defaults(func=cmd_publish_map)
+    p = sub.add_parser("service-call", help="print the ros2 service call of a committed problem")
+    p.add_argument("--scenario", default="panda_orientation", choices=SCENARIO_CHOICES)
+    p.add_argument("--problem", type=int, default=3)
+    p.add_argument("--planner", default="")
+    p.add_argument("--time", type=float, default=10.0, help="allowed_planning_time, s")
+    p.add_argument("--service", default="/plan_path")
+    p.set_defaults(func=cmd_service_call)
     p = sub.add_parser("generate", help="write a scenario's data set into OUT/SCENARIO/ (resumes what exists)")
     p.add_argument("--scenario", required=True, help="panda_orientation, panda_dual or panda_dual_orientation")
     p.add_argument("--out", required=True, help="output folder")

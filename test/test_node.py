@@ -12,10 +12,12 @@ import time
 import numpy as np
 import pytest
 import rclpy
+import yaml
 
 from lpo_planner.geometry import GridSpec
 from lpo_planner.grid import voxelize_boxes
 from lpo_planner.problems import load_problem
+from lpo_planner.ros.demo import CONFIG
 from lpo_planner.ros.client import NodeProcess, PlanClient, init_client_context, isolated_ros_environment
 from lpo_planner.ros.conversions import joint_trajectory_to_arrays, numpy_to_voxel_grid
 from lpo_planner.scenarios import load_scenario
@@ -70,11 +72,17 @@ def _good(client, scenarios, name, **changes):
     return client.request(s.robot.joint_names, p.start, p.goal, **args), p
 
 
-def _publish(client, scenarios, name):
+def _publish(client, scenarios, name, proc=None):
+    """Publish the map of the scenario's test problem; with ``proc``, wait until the node has
+    installed it. Returns (occupancy, grid, map sequence number or None)."""
     s = scenarios[name]
     occ, grid = fine_map(s, load_problem(s, CASES[name][0]))
+    before = proc.log().count(" from VoxelGrid") if proc is not None else 0
     client.publish_map(occ, grid)
-    return occ, grid
+    if proc is None:
+        return occ, grid, None
+    assert _wait_for_map(proc, before + 1), proc.log()[-2000:]
+    return occ, grid, before + 1
 
 
 def _wait_for_map(proc, sequence, timeout_s=20.0):
@@ -97,9 +105,7 @@ def test_no_map_yet_is_refused(node, scenarios):
 def test_plans_every_scenario_and_publishes_the_trajectory(node, scenarios, name):
     proc, client = node
     before = len(client.trajectories)
-    sequence = proc.log().count(" from VoxelGrid") + 1
-    _publish(client, scenarios, name)
-    assert _wait_for_map(proc, sequence), proc.log()
+    _publish(client, scenarios, name, proc)
     # the default scenario's request leaves the scenario field empty
     req, p = _good(client, scenarios, name, scenario="" if name == "panda_orientation" else name)
     t0 = time.perf_counter()
@@ -179,9 +185,7 @@ def _bad_requests(client, scenarios):
 
 def test_bad_requests_get_their_error_codes_and_the_node_keeps_serving(node, scenarios):
     proc, client = node
-    _publish(client, scenarios, "panda_orientation")
-    sequence = proc.log().count(" from VoxelGrid")
-    assert _wait_for_map(proc, sequence)
+    _publish(client, scenarios, "panda_orientation", proc)
     cases, good, reordered = _bad_requests(client, scenarios)
     for label, req, code in cases:
         res = client.call(req)
@@ -195,9 +199,7 @@ def test_bad_requests_get_their_error_codes_and_the_node_keeps_serving(node, sce
 
 def test_bad_maps_are_rejected_and_the_previous_map_kept(node, scenarios):
     proc, client = node
-    occ, grid = _publish(client, scenarios, "panda_orientation")
-    sequence = proc.log().count(" from VoxelGrid")
-    assert _wait_for_map(proc, sequence)
+    occ, grid, sequence = _publish(client, scenarios, "panda_orientation", proc)
     good_msg = numpy_to_voxel_grid(occ, grid.origin_m, grid.resolution_m, "world")
     bad = []
     for label, edit in [
@@ -228,9 +230,7 @@ def test_two_clients_at_once_and_a_map_update_during_a_plan(node, scenarios):
     """Requests run one after the other (each answered correctly); a map arriving during a
     plan is installed at once, while the plan keeps the snapshot it started with."""
     proc, client = node
-    _publish(client, scenarios, "panda_orientation")
-    sequence = proc.log().count(" from VoxelGrid")
-    assert _wait_for_map(proc, sequence)
+    *_, sequence = _publish(client, scenarios, "panda_orientation", proc)
     s = scenarios["panda_orientation"]
     hard = load_problem(s, 4)  # LCBiRRT-LPO does not solve it within 4 s (here: 10 s)
     other = PlanClient(name="second_client")
@@ -266,8 +266,8 @@ def test_two_clients_at_once_and_a_map_update_during_a_plan(node, scenarios):
 def fresh_node(ros, tmp_path):
     procs = []
 
-    def start(namespace="fresh", **parameters):
-        proc = NodeProcess(ros, tmp_path / f"node{len(procs)}.log", parameters, namespace=namespace).start()
+    def start(namespace="fresh", params_file=None, **parameters):
+        proc = NodeProcess(ros, tmp_path / f"node{len(procs)}.log", parameters, params_file, namespace).start()
         procs.append(proc)
         return proc
 
@@ -301,8 +301,16 @@ def test_missing_model_stops_the_node_with_a_message(fresh_node, tmp_path):
     assert "cannot start" in log and "no_models" in log, log
 
 
+def test_config_file_lists_every_parameter_with_its_default():
+    from lpo_planner.ros.node import PARAMETERS
+
+    values = yaml.safe_load(CONFIG.read_text())["/**"]["ros__parameters"]
+    assert values == {name: default for name, (default, _) in PARAMETERS.items()}
+
+
 def test_sigterm_stops_the_node_cleanly(fresh_node):
-    proc = fresh_node(scenarios=["panda_orientation"])
+    """Started with the shipped parameters file (one scenario, by a -p override)."""
+    proc = fresh_node(params_file=CONFIG, scenarios=["panda_orientation"])
     client = PlanClient(namespace="fresh", name="sigterm_client")
     try:
         assert client.wait_for_node(90), proc.log()
@@ -310,3 +318,26 @@ def test_sigterm_stops_the_node_cleanly(fresh_node):
         client.close()
     proc.process.send_signal(signal.SIGTERM)
     assert proc.process.wait(20) == 0, proc.log()
+
+
+def _fill(msg, values: dict):
+    """Set message fields from a dict, as ros2 service call does (rosidl_runtime_py is not on PyPI)."""
+    for key, value in values.items():
+        if isinstance(value, dict):
+            _fill(getattr(msg, key), value)
+        else:
+            setattr(msg, key, value)
+    return msg
+
+
+def test_the_printed_ros2_service_call_plans(node, scenarios):
+    """The README's `lpo-planner service-call` output: its YAML request, parsed, plans."""
+    from lpo_planner.ros.tools import service_call_text
+
+    proc, client = node
+    _publish(client, scenarios, "panda_dual", proc)
+    text = service_call_text("panda_dual", CASES["panda_dual"][0], planner="cbirrt2")
+    assert text.startswith('ros2 service call /plan_path lpo_planner_msgs/srv/PlanPath "{') and "&id" not in text
+    body = yaml.safe_load(text.split(' "', 1)[1].rstrip('"'))
+    res = client.call(_fill(PlanPath.Request(), body))
+    assert res.success and res.scenario == "panda_dual" and res.planner == "cbirrt2", res.message

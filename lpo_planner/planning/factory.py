@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..networks.bundle import load_models
@@ -12,8 +13,18 @@ from .base import Planner, make_planner
 LEARNED_PLANNERS = {"latent_sampling": ("cvae",), "lcbirrt": ("cvae", "validity"),
                     "lcbirrt_lpo": ("cvae", "validity", "distance")}
 """Planners that need trained networks, with the networks each needs."""
-DEFAULT_MODELS_ROOT = Path(__file__).resolve().parents[2] / "models"
-"""The shipped models (``models/<scenario>/`` at the repository root)."""
+def _shipped_models_root() -> Path:
+    """The shipped models: ``models/`` of the source tree (editable install, tests), else
+    ``share/lpo_planner/models`` of the install prefix (colcon or pip install)."""
+    here = Path(__file__).resolve()
+    candidates = [here.parents[2] / "models", Path(sys.prefix) / "share" / "lpo_planner" / "models"]
+    if len(here.parents) > 5:  # <prefix>/lib/python3.X/site-packages/lpo_planner/planning/factory.py
+        candidates.insert(1, here.parents[5] / "share" / "lpo_planner" / "models")
+    return next((c for c in candidates if c.is_dir()), candidates[0])
+
+
+DEFAULT_MODELS_ROOT = _shipped_models_root()
+"""The shipped models (``models/<scenario>/``; see ``_shipped_models_root``)."""
 
 
 def planner_for_problem(name: str, scenario: Scenario, problem: Problem, models_root: Path | None = None,
