@@ -11,7 +11,8 @@ a message naming the file and the reason), warms the networks up, and plans a re
    request: each problem maps to the ``lpo_planner_msgs/srv/PlanPath`` error code (the MoveIt
    numbers, ``ErrorCode``) with a message naming the field and value;
 2. take a planner for (snapshot, scenario, planner, interval) from a small cache: learned
-   planners get the snapshot's resampled occupancy and SDF for their networks, every planner
+   planners get the snapshot's resampled occupancy and SDF for their networks (and their
+   encodings, computed once per map by ``encode_snapshot``), every planner
    checks collisions exactly (Coal) against the full-resolution map plus, by default, the
    scenario's fixed objects;
 3. ``Planner.plan``: endpoint checks, search, verification, shortcutting, time parameterisation.
@@ -21,6 +22,7 @@ Not thread-safe: the node runs one plan at a time (a mutually exclusive callback
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 import time
@@ -35,6 +37,7 @@ from .networks.bundle import ScenarioModels, load_models
 from .planning import PLANNERS, PlanResult, PlanStatus, make_planner
 from .planning.base import Planner
 from .planning.factory import DEFAULT_MODELS_ROOT, LEARNED_PLANNERS
+from .planning.lcbirrt import encode_scene
 from .robot import configuration_from_names
 from .scenarios import SCENARIO_NAMES, Scenario, load_scenario
 from .world_map import MapSnapshot
@@ -304,6 +307,13 @@ class PlanningService:
                                f"the collision map is stale: received {snapshot.age_s():.1f} s ago, "
                                f"limit map_timeout {limit:g} s")
 
+    def encode_snapshot(self, snapshot: MapSnapshot) -> MapSnapshot:
+        """``snapshot`` with every view's grid features encoded by its scenario's networks (once
+        per map, so a plan starts without encoding)."""
+        views = {name: dataclasses.replace(view, features=encode_scene(self.models[name], view.occupancy, view.sdf))
+                 for name, view in snapshot.views.items() if name in self.models}
+        return dataclasses.replace(snapshot, views={**snapshot.views, **views})
+
     # ---------------------------------------------------------------------------- planning
     def planner_for(self, snapshot: MapSnapshot, scenario: Scenario, name: str, interval: int) -> Planner:
         """A planner bound to ``snapshot`` (cached while the snapshot is current)."""
@@ -320,7 +330,7 @@ class PlanningService:
                 extra["models"] = self.models[scenario.name]
                 if name != "latent_sampling":
                     view = snapshot.views[scenario.name]
-                    extra.update(occupancy=view.occupancy, sdf=view.sdf)
+                    extra.update(occupancy=view.occupancy, sdf=view.sdf, grid_features=view.features)
                     options.update(gamma=cfg.gamma, n_max=int(cfg.n_max))
                     if name == "lcbirrt_lpo":
                         options["interval"] = interval

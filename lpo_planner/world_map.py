@@ -89,6 +89,9 @@ class ScenarioView:
 
     occupancy: np.ndarray
     sdf: SignedDistanceField
+    features: tuple | None = None
+    """The networks' encodings of ``occupancy`` and ``sdf`` (voxel z_V, SDF z_S), when a
+    service has computed them (``PlanningService.encode_snapshot``)."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -341,3 +341,10 @@ def test_the_printed_ros2_service_call_plans(node, scenarios):
     body = yaml.safe_load(text.split(' "', 1)[1].rstrip('"'))
     res = client.call(_fill(PlanPath.Request(), body))
     assert res.success and res.scenario == "panda_dual" and res.planner == "cbirrt2", res.message
+
+
+def test_service_error_codes_match_the_srv_constants():
+    from lpo_planner.service import ErrorCode
+
+    for code in ErrorCode:
+        assert getattr(R, code.name) == code.value, code.name

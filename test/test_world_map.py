@@ -99,3 +99,18 @@ def test_no_map_and_stale_map(orientation):
     old = build_snapshot(p.scene.occupancy, orientation.grid, [orientation], received_monotonic_s=0.0)
     out = svc.plan(_request(orientation), old)
     assert out.error_code is ErrorCode.COLLISION_CHECKING_UNAVAILABLE and "stale" in out.message
+
+
+def test_snapshot_encoding_matches_the_planners_own(service, orientation):
+    """Features encoded once per map equal those a planner encodes itself."""
+    import torch
+
+    from lpo_planner.planning.lcbirrt import encode_scene
+
+    p = load_problem(orientation, 3)
+    snap = service.encode_snapshot(build_snapshot(p.scene.occupancy, orientation.grid, [orientation]))
+    view = snap.views["panda_orientation"]
+    v, d = encode_scene(service.models["panda_orientation"], p.scene.occupancy, p.scene.sdf)
+    assert torch.equal(view.features[0], v) and torch.equal(view.features[1], d)
+    planner = service.planner_for(snap, orientation, "lcbirrt_lpo", 5)
+    assert planner.grid_features is view.features

@@ -181,16 +181,26 @@ class _NumpyHead:
         return h[:, 0]
 
 
+def encode_scene(models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField
+                 ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """The scene's grid features: the voxel encoder's z_V of ``occupancy`` (32^3) and the SDF
+    encoder's z_S of ``sdf`` (None without a distance network). Computed once per scene."""
+    with torch.no_grad():
+        v = models.validity.encode(torch.as_tensor(np.array(occupancy[None], dtype=np.float32)))[0]
+        d = (models.distance.encode(torch.as_tensor(np.array(sdf.values_m[None]), dtype=torch.float32))[0]
+             if models.distance is not None else None)
+    return v, d
+
+
 class LatentModels:
     """The networks bound to one scene and condition: encode, decode, validity, distance gradient."""
 
-    def __init__(self, models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField, condition: np.ndarray):
+    def __init__(self, models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField, condition: np.ndarray,
+                 features: tuple[torch.Tensor, torch.Tensor | None] | None = None):
         self.cvae, self.validity, self.distance = models.cvae, models.validity, models.distance
         self.c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
         with torch.no_grad():
-            self.v_feat = self.validity.encode(torch.as_tensor(np.array(occupancy[None], dtype=np.float32)))[0]
-            self.d_feat = (self.distance.encode(torch.as_tensor(np.array(sdf.values_m[None]), dtype=torch.float32))[0]
-                           if self.distance is not None else None)
+            self.v_feat, self.d_feat = features if features is not None else encode_scene(models, occupancy, sdf)
             self._head = _NumpyHead(self.validity, self.v_feat, self.c)
 
     def _c(self, n: int) -> torch.Tensor:
@@ -234,6 +244,8 @@ class LCBiRRT(Planner):
         models: the scenario's trained networks (CVAE, validity; distance for LPO).
         occupancy: the scene's occupancy grid (default: voxelised fixed + ``boxes``).
         sdf: its signed distance field (default: computed from ``occupancy``).
+        grid_features: ``encode_scene(models, occupancy, sdf)`` computed ahead (e.g. once per
+            received map); default: encoded at the first ``prepare``.
     """
 
     name = "lcbirrt"
@@ -241,7 +253,8 @@ class LCBiRRT(Planner):
 
     def __init__(self, scenario: Scenario, boxes=(), options: LCBiRRTOptions | None = None,
                  models: ScenarioModels | None = None, occupancy: np.ndarray | None = None,
-                 sdf: SignedDistanceField | None = None) -> None:
+                 sdf: SignedDistanceField | None = None,
+                 grid_features: tuple[torch.Tensor, torch.Tensor | None] | None = None) -> None:
         super().__init__(scenario, boxes, options)
         if models is None or models.validity is None:
             raise ValueError(f"{self.name} needs the scenario's trained models (CVAE and validity network)")
@@ -250,6 +263,7 @@ class LCBiRRT(Planner):
         self.models = models
         self.occupancy = voxelize_boxes(list(scenario.fixed_boxes) + list(self.boxes), scenario.grid) if occupancy is None else occupancy
         self.sdf = SignedDistanceField.from_occupancy(self.occupancy, scenario.grid) if sdf is None else sdf
+        self.grid_features = grid_features
         self._bound: LatentModels | None = None
         self._bound_key: bytes | None = None
         self._buffer = np.zeros((0, scenario.latent_dim))
@@ -258,7 +272,7 @@ class LCBiRRT(Planner):
         """Bind the networks to this scene and condition (grid features encoded once)."""
         key = np.asarray(condition, dtype=float).tobytes()
         if key != self._bound_key:
-            self._bound = LatentModels(self.models, self.occupancy, self.sdf, condition)
+            self._bound = LatentModels(self.models, self.occupancy, self.sdf, condition, self.grid_features)
             self._bound_key = key
             self._buffer = np.zeros((0, self.scenario.latent_dim))
 

@@ -6,8 +6,8 @@ Topics and services (names are parameters; defaults relative to the node's names
   so a map latched before the node started still arrives) and optionally ``pointcloud_topic``
   (``sensor_msgs/PointCloud2`` of occupied points, voxelised at ``pointcloud_resolution`` over
   the default scenario's workspace). Each valid map becomes an immutable ``MapSnapshot``
-  (resampled onto every scenario's 32^3 model grid, SDF computed); a bad map is logged and the
-  previous one kept;
+  (resampled onto every scenario's 32^3 model grid, SDF computed, both encoded by the
+  networks); a bad map is logged and the previous one kept;
 - serves ``plan_path`` (``lpo_planner_msgs/srv/PlanPath``): requests run one at a time (a
   mutually exclusive callback group; a second request waits its turn), against the snapshot
   current when they start, while maps keep arriving in their own callback group;
@@ -161,6 +161,7 @@ class PlannerNode(Node):
             self._sequence += 1
             snapshot = build_snapshot(occupancy, grid, list(self.service.scenarios.values()), self._sequence,
                                       frame_id, stamp_s, received)
+            snapshot = self.service.encode_snapshot(snapshot)  # the networks' grid features, once per map
             self._snapshot = snapshot  # one reference swap: a running plan keeps its own snapshot
         self.get_logger().info(
             f"map {snapshot.sequence} from {source}: {grid.shape[0]}x{grid.shape[1]}x{grid.shape[2]} cells of "
