@@ -262,3 +262,26 @@ def test_duration_conversion_carries_nanoseconds():
     assert duration_to_seconds(seconds_to_duration(3.5)) == 3.5
     with pytest.raises(ValueError):
         seconds_to_duration(-0.1)
+
+
+def test_point_cloud_round_trip_and_bad_clouds():
+    from lpo_planner.ros.conversions import point_cloud_to_points, points_to_point_cloud
+
+    pts = np.array([[0.1, -0.2, 0.3], [np.nan, 0.0, 0.0], [1.0, 2.0, 3.0]])
+    msg = points_to_point_cloud(pts)
+    back = point_cloud_to_points(msg)
+    assert back.shape == (2, 3) and np.allclose(back, pts[[0, 2]], atol=1e-6)  # the NaN point is dropped
+    bad = points_to_point_cloud(pts)
+    bad.fields = bad.fields[:2]
+    with pytest.raises(ValueError, match="no field"):
+        point_cloud_to_points(bad)
+    bad = points_to_point_cloud(pts)
+    bad.row_step = 5
+    with pytest.raises(ValueError, match="do not match"):
+        point_cloud_to_points(bad)
+    bad = points_to_point_cloud(pts)
+    bad.fields[2].datatype = 5  # INT32
+    with pytest.raises(ValueError, match="datatype"):
+        point_cloud_to_points(bad)
+    with pytest.raises(ValueError, match="exceeds"):
+        point_cloud_to_points(points_to_point_cloud(pts), max_points=2)

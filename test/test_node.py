@@ -128,6 +128,22 @@ def test_plans_every_scenario_and_publishes_the_trajectory(node, scenarios, name
     assert client.wait_for_trajectories(before + 1), "no trajectory on planned_trajectory"
     published = client.trajectories[-1]
     assert joint_trajectory_to_arrays(published)[2].tolist() == q.tolist()
+    end = time.monotonic() + 10
+    while not (client.markers and _ee_points(client.markers[-1]) == len(q)) and time.monotonic() < end:
+        client.spin_for(0.05)
+    markers = client.markers[-1].markers
+    arms = 2 if s.dual_arm else 1
+    assert [m.ns for m in markers[1:1 + arms]] == ["ee_path"] * arms
+    assert {m.ns for m in markers[1 + arms:]} == {"held_object"} and len(markers) > 1 + arms
+    # the end-effector path starts at the start configuration's hand position
+    hand = s.robot.ee_poses(p.start)[0].translation
+    first = markers[1].points[0]
+    assert np.allclose([first.x, first.y, first.z], hand, atol=1e-9)
+
+
+def _ee_points(marker_array):
+    ee = [m for m in marker_array.markers if m.ns == "ee_path"]
+    return len(ee[0].points) if ee else -1
 
 
 def _bad_requests(client, scenarios):
@@ -290,6 +306,32 @@ def test_map_published_before_the_node_starts_arrives_and_goes_stale(fresh_node,
         time.sleep(6.5)
         res = client.call(req)
         assert res.error_code == R.COLLISION_CHECKING_UNAVAILABLE and "stale" in res.message, res.message
+    finally:
+        client.close()
+
+
+def test_point_cloud_input_becomes_a_map(fresh_node, scenarios):
+    """Occupied points on /fresh/occupied_points are voxelised into a map the node plans on."""
+    from lpo_planner.ros.conversions import points_to_point_cloud
+
+    s = scenarios["panda_orientation"]
+    p = load_problem(s, CASES["panda_orientation"][0])
+    occ, grid = fine_map(s, p)
+    points = grid.cell_centers_m()[occ]
+    proc = fresh_node(scenarios=["panda_orientation"], pointcloud_topic="occupied_points",
+                      pointcloud_resolution=float(grid.resolution_m))
+    client = PlanClient(namespace="fresh", name="cloud_client")
+    try:
+        assert client.wait_for_node(90), proc.log()
+        end = time.monotonic() + 20
+        while client.cloud_pub.get_subscription_count() == 0 and time.monotonic() < end:
+            client.spin_for(0.05)
+        client.cloud_pub.publish(points_to_point_cloud(points))
+        assert _wait_for_map(proc, 1), proc.log()
+        assert f"PointCloud2 ({len(points)} points)" in proc.log() and f"{int(occ.sum())} occupied" in proc.log()
+        req, _ = _good(client, scenarios, "panda_orientation")
+        res = client.call(req)
+        assert res.success, res.message
     finally:
         client.close()
 

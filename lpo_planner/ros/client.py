@@ -26,7 +26,9 @@ import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from lpo_planner_msgs.msg import VoxelGrid
 from lpo_planner_msgs.srv import PlanPath
@@ -128,6 +130,9 @@ class PlanClient(Node):
         self.plan_client = self.create_client(PlanPath, "plan_path")
         self.trajectories: list[JointTrajectory] = []
         self.create_subscription(JointTrajectory, "planned_trajectory", self.trajectories.append, 10)
+        self.markers: list[MarkerArray] = []
+        self.create_subscription(MarkerArray, "planned_path_markers", self.markers.append, LATCHED)
+        self.cloud_pub = self.create_publisher(PointCloud2, "occupied_points", 1)
         self.executor_ = SingleThreadedExecutor(context=self.context)
         self.executor_.add_node(self)
 

@@ -351,3 +351,20 @@ def point_cloud_to_points(msg, max_points: int = MAX_VOXEL_CELLS) -> np.ndarray:
             raise ValueError(f"PointCloud2 field {name} at offset {f.offset} does not fit point_step {step}")
         out[:, k] = rows[:, int(f.offset): int(f.offset) + dtype.itemsize].copy().view(dtype)[:, 0]
     return out[np.all(np.isfinite(out), axis=1)]
+
+
+def points_to_point_cloud(points_m: np.ndarray, frame_id: str = "world", stamp: Time | None = None):
+    """An unorganised ``sensor_msgs/PointCloud2`` (x, y, z FLOAT32, little endian) of points
+    of shape (N, 3), metres."""
+    from sensor_msgs.msg import PointCloud2, PointField
+
+    pts = np.ascontiguousarray(np.asarray(points_m, dtype="<f4").reshape(-1, 3))
+    msg = PointCloud2()
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.height, msg.width = 1, len(pts)
+    msg.fields = [PointField(name=n, offset=4 * k, datatype=PointField.FLOAT32, count=1) for k, n in enumerate("xyz")]
+    msg.is_bigendian, msg.point_step, msg.row_step, msg.is_dense = False, 12, 12 * len(pts), True
+    msg.data = array.array("B", pts.tobytes())
+    return msg
