@@ -91,3 +91,20 @@ def test_lpo_repairs_a_path_that_plain_lcbirrt_replans(setup):
     dense = densify(lpo.project, path, planner.options.delta_rad, planner.options.lam)
     assert dense
     independent_check(scenario, problem, dense.path)
+
+
+@pytest.mark.parametrize("scenario_name, index", [("panda_orientation", 8), ("panda_dual", 6),
+                                                  ("panda_dual_orientation", 7)])
+@pytest.mark.parametrize("name", ["latent_sampling", "lcbirrt", "lcbirrt_lpo"])
+def test_learned_planners_solve_an_obstructed_problem_of_every_scenario(scenario_name, index, name):
+    """Problems whose direct geodesic collides; the shipped models of each scenario."""
+    from lpo_planner.planning.factory import planner_for_problem
+
+    scenario = load_scenario(scenario_name)
+    problem = load_problem(scenario, index)
+    assert problem.direct_path_collides
+    result = planner_for_problem(name, scenario, problem).plan(problem.start, problem.goal, problem.condition,
+                                                               time_limit_s=30, seed=0)
+    print(f"{scenario_name} {index}: {result.summary()}")
+    assert result.status is PlanStatus.SOLVED, result.message
+    independent_check(scenario, problem, result.path)
