@@ -108,3 +108,19 @@ def test_learned_planners_solve_an_obstructed_problem_of_every_scenario(scenario
     print(f"{scenario_name} {index}: {result.summary()}")
     assert result.status is PlanStatus.SOLVED, result.message
     independent_check(scenario, problem, result.path)
+
+
+@pytest.mark.parametrize("name", ["lcbirrt_lpo", "latent_sampling"])
+def test_same_seed_same_path_on_one_planner_object(setup, name):
+    """Nothing left from one query (sample buffers) changes the next."""
+    problem, planner = _planner(setup, 8, name) if name != "latent_sampling" else _latent(setup, 8)
+    runs = [planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=s) for s in (5, 5, 6)]
+    assert all(r.success for r in runs), [r.message for r in runs]
+    assert np.array_equal(runs[0].path, runs[1].path) and runs[0].tree_sizes == runs[1].tree_sizes
+    assert not np.array_equal(runs[0].path, runs[2].path)
+
+
+def _latent(setup, k):
+    scenario, models = setup
+    problem = load_problem(scenario, k)
+    return problem, make_planner("latent_sampling", scenario, problem.scene.boxes, models=models)

@@ -35,9 +35,9 @@ class LatentSampling(CBiRRT2):
         self._buffer = np.zeros((0, scenario.robot.nq))
 
     def prepare(self, condition: np.ndarray) -> None:
-        c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
-        if not torch.equal(c, self._c) or not len(self._buffer):
-            self._c, self._buffer = c, np.zeros((0, self.robot.nq))
+        # a fresh buffer per query: samples left from an earlier one would break determinism
+        self._c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
+        self._buffer = np.zeros((0, self.robot.nq))
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """A decoded prior sample (the extension projects it on its way)."""

@@ -447,6 +447,7 @@ class LCBiRRT(Planner):
     # ---------------------------------------------------------------------------- search
     def _search(self, ctx: SearchContext) -> SearchOutcome:
         o, rng, bound = self.options, ctx.rng, self._bound
+        self._buffer = np.zeros((0, self.scenario.latent_dim))  # no samples left from an earlier query
         z_start, z_goal = bound.encode(np.stack([ctx.start, ctx.goal]))
         t_a, t_b = LatentTree(z_start, ctx.start), LatentTree(z_goal, ctx.goal)
         a_is_start, reached_events = True, 0
