@@ -10,7 +10,10 @@ reference rule: interpolate and project every ``delta = 0.05`` rad; fail if a st
 and the walk fails when a projection does not converge, when ``||q_{k+1} - q_k|| > lambda delta``
 (the projection jumped: the segment is not a short curve on the manifold), when
 ``||q_b - q_{k+1}|| >= ||q_b - q_k||`` (it runs backwards), or when ``q_{k+1}`` is invalid (joint
-limits or collision). Every waypoint is checked exactly, ``q_a`` and ``q_b`` included.
+limits or collision). Every waypoint is checked exactly, ``q_a`` and ``q_b`` included. A step
+longer than ``max_step_for(delta)`` (the projection moved the point further than delta) is
+subdivided by projected midpoints, each checked too, so consecutive waypoints are never further
+apart than the final path verification allows: what the search checked is what is verified.
 
 The projection is passed in as a callable, so this module knows nothing of the constraints.
 """
@@ -29,8 +32,33 @@ GEODESIC_STEP_RAD = 0.05
 GEODESIC_MAX_STEP_RATIO = 5.0
 """Reference lambda: a projected step longer than lambda * delta fails the edge."""
 
+STEP_SLACK = 0.1
+"""Relative slack on the step bound of checked paths: steps up to delta (1 + STEP_SLACK) pass."""
+
 Projection = Callable[[np.ndarray], tuple[np.ndarray, bool]]
 """``project(q) -> (q_projected, converged)``, configurations of shape (nq,), radians."""
+
+
+def max_step_for(delta_rad: float) -> float:
+    """The step bound of a checked (or densified) path at ``delta_rad``: delta (1 + STEP_SLACK)."""
+    return delta_rad * (1.0 + STEP_SLACK)
+
+
+def split_projected(project: Projection, a: np.ndarray, b: np.ndarray, bound: float, depth: int = 12
+                    ) -> list[np.ndarray] | None:
+    """Projected midpoints strictly between a and b until every step is <= bound (None when a
+    projection fails or ``depth`` runs out)."""
+    if np.linalg.norm(b - a) <= bound:
+        return []
+    if depth == 0:
+        return None
+    mid, ok = project(0.5 * (a + b))
+    if not ok:
+        return None
+    mid = np.asarray(mid, dtype=float)
+    left = split_projected(project, a, mid, bound, depth - 1)
+    right = split_projected(project, mid, b, bound, depth - 1) if left is not None else None
+    return None if right is None else left + [mid] + right
 
 
 @dataclass(frozen=True)
@@ -91,6 +119,7 @@ def motion_valid(
     if max_steps is None:
         max_steps = int(10.0 * dist / delta_rad) + 10
     max_jump = lam * delta_rad
+    bound = max_step_for(delta_rad)
     waypoints = [q_a]
     q = q_a
     for step in range(1, max_steps + 1):
@@ -119,6 +148,14 @@ def motion_valid(
         if not checker.is_valid(q_next):
             why = "in collision" if robot.within_limits(q_next) else "outside the joint limits"
             return GeodesicResult(False, np.array(waypoints), f"configuration {why} at step {step}")
+        if jump > bound:  # the projection moved further than delta: check the curve in between too
+            mids = split_projected(project, q, q_next, bound)
+            if mids is None:
+                return GeodesicResult(False, np.array(waypoints), f"step {step} could not be subdivided")
+            for mid in mids:
+                if not checker.is_valid(mid):
+                    return GeodesicResult(False, np.array(waypoints), f"configuration in collision inside step {step}")
+            waypoints.extend(mids)
         waypoints.append(q_next)
         q, dist = q_next, dist_next
     return GeodesicResult(False, np.array(waypoints), f"no arrival within {max_steps} steps")

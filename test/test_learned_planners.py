@@ -124,3 +124,18 @@ def _latent(setup, k):
     scenario, models = setup
     problem = load_problem(scenario, k)
     return problem, make_planner("latent_sampling", scenario, problem.scene.boxes, models=models)
+
+
+@pytest.mark.parametrize("name", ["lcbirrt", "lcbirrt_lpo"])
+def test_trees_meeting_at_a_root_are_bridged_by_a_checked_edge(name):
+    """panda_dual problem 19: the trees meet where one node is a root (the true start or goal)
+    and the other the projected decode of the same z, 1.7 rad away; that bridge used to go
+    unchecked and the path failed the final verification. Now it is checked."""
+    from lpo_planner.planning.factory import planner_for_problem
+
+    scenario = load_scenario("panda_dual")
+    problem = load_problem(scenario, 19)
+    result = planner_for_problem(name, scenario, problem).plan(problem.start, problem.goal, problem.condition,
+                                                               time_limit_s=30, seed=0)
+    assert result.status is PlanStatus.SOLVED, result.message
+    independent_check(scenario, problem, result.path)

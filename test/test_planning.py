@@ -234,3 +234,29 @@ def test_time_parameterisation_limits_and_scaling():
         time_parameterize(line, vmax, amax, velocity_scaling=1.5)
     with pytest.raises(ValueError, match="positive"):
         time_parameterize(line, np.zeros(7), amax)
+
+
+def test_geodesic_waypoints_are_never_further_apart_than_verification_allows(scenarios):
+    """Where a projection moves a step further than delta (rare at 0.05 rad, so delta is 0.3
+    here), motion_valid checks projected midpoints too: what a search checked is exactly what
+    the final verification re-checks."""
+    from lpo_planner.geodesic import max_step_for, motion_valid
+
+    scenario = scenarios["panda_dual"]
+    p = load_problem(scenario, 0)
+    planner = make_planner("cbirrt2", scenario, p.scene.boxes)
+    checker, project = planner.checker_for(p.condition), planner.projection_for(p.condition)
+    rng = np.random.default_rng(3)
+    walked, subdivided = 0, 0
+    for _ in range(40):
+        q, ok = project(p.start + rng.normal(0, 0.6, scenario.robot.nq))
+        if not ok:
+            continue
+        w = motion_valid(checker, project, p.start, q, delta_rad=0.3).waypoints
+        if len(w) > 2:
+            walked += 1
+            steps = np.linalg.norm(np.diff(w, axis=0), axis=1)
+            assert steps.max() <= max_step_for(0.3) + 1e-12
+            subdivided += int((steps[:-1] < 0.27).any())  # a split step (regular ones are 0.3)
+            assert all(checker.is_valid(x) for x in w)
+    assert walked >= 10 and subdivided >= 1

@@ -488,7 +488,19 @@ class LCBiRRT(Planner):
                             return outcome(path if start_side else path[::-1], "LatentJump connected the trees")
                         break
                     if connected:
-                        path = _join(t_a.dense_path(i_a), t_b.dense_path(i_b)[::-1])
+                        # the meeting nodes share z, but their q differ where one is a root (the
+                        # true start / goal, not a decode) or was moved by LPO: check that bridge
+                        head, tail = t_a.dense_path(i_a), t_b.dense_path(i_b)[::-1]
+                        if np.linalg.norm(head[-1] - tail[0]) > 1e-9:
+                            t0 = time.perf_counter()
+                            bridge = self._edge(head[-1], tail[0], ctx)
+                            ctx.stats.check_time_s += time.perf_counter() - t0
+                            if bridge is None:
+                                ctx.stats.replans += 1
+                                t_a, t_b, a_is_start = t_b, t_a, not a_is_start
+                                continue
+                            head = _join(head, bridge)
+                        path = _join(head, tail)
                         return outcome(path if a_is_start else path[::-1],
                                        f"trees connected after {ctx.stats.iterations} iterations")
             if rng.random() < o.p_q:  # ConstrainedExtendQ towards a random configuration

@@ -27,15 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..collision import CollisionChecker
-from ..geodesic import GEODESIC_MAX_STEP_RATIO, GEODESIC_STEP_RAD
+from ..geodesic import GEODESIC_MAX_STEP_RATIO, GEODESIC_STEP_RAD, STEP_SLACK, max_step_for, split_projected
 from ..scenarios import Scenario
 
 PROJECTION_TOLERANCE = 1e-4
 """||h|| threshold of the planners' projections (REFERENCE section 2: 1e-4 to 5e-4)."""
 VERIFY_TOLERANCE = 1e-3
 """||h|| a waypoint of a verified path may have (10 x the projection tolerance)."""
-STEP_SLACK = 0.1
-"""Relative slack on the step bound: steps up to delta (1 + STEP_SLACK) pass."""
 ENDPOINT_TOLERANCE_RAD = 1e-9
 """How close the path's ends must be to the start and goal, radians (they are copied exactly)."""
 
@@ -64,11 +62,6 @@ class VerificationResult:
 
     def __bool__(self) -> bool:
         return self.valid
-
-
-def max_step_for(delta_rad: float) -> float:
-    """The step bound of a path densified at ``delta_rad``: delta (1 + STEP_SLACK)."""
-    return delta_rad * (1.0 + STEP_SLACK)
 
 
 def verify_path(
@@ -170,22 +163,6 @@ def _walk(project: Projection, a: np.ndarray, b: np.ndarray, delta_rad: float, l
     return out
 
 
-def _split(project: Projection, a: np.ndarray, b: np.ndarray, bound: float, depth: int) -> list[np.ndarray] | None:
-    """Projected midpoints strictly between a and b until every step is <= bound (None when a
-    projection fails or ``depth`` runs out)."""
-    if np.linalg.norm(b - a) <= bound:
-        return []
-    if depth == 0:
-        return None
-    mid, ok = project(0.5 * (a + b))
-    if not ok:
-        return None
-    mid = np.asarray(mid, dtype=float)
-    left = _split(project, a, mid, bound, depth - 1)
-    right = _split(project, mid, b, bound, depth - 1) if left is not None else None
-    return None if right is None else left + [mid] + right
-
-
 def densify(
     project: Projection,
     path: np.ndarray,
@@ -218,7 +195,7 @@ def densify(
         if np.linalg.norm(b - a) > bound:
             pieces = [a] + _walk(project, a, b, delta_rad, lam) + [b]
             for p, r in zip(pieces[:-1], pieces[1:]):
-                mids = _split(project, p, r, bound, max_depth)
+                mids = split_projected(project, p, r, bound, max_depth)
                 if mids is None:
                     return DensifyResult(np.array(out), False, f"edge {i} -> {i + 1} could not be densified "
                                                               "(a projection failed)", inserted)
