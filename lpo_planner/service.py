@@ -165,6 +165,7 @@ class PlanOutcome:
         result: the planner's result (None when the request was rejected before planning).
         total_time_s: wall time of the whole request (validation, planner set-up, plan), s.
         frame_id: the frame of the map planned against.
+        condition: the condition c planned for (default resolved), shape (l,).
     """
 
     error_code: ErrorCode
@@ -176,6 +177,7 @@ class PlanOutcome:
     result: PlanResult | None = None
     total_time_s: float = 0.0
     frame_id: str = ""
+    condition: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def success(self) -> bool:
@@ -366,5 +368,5 @@ class PlanningService:
             return PlanOutcome(code, message, total_time_s=time.perf_counter() - t0)
         return PlanOutcome(code, message, resolved.scenario.name, resolved.planner, resolved.seed,
                            tuple(resolved.scenario.robot.joint_names), result, time.perf_counter() - t0,
-                           snapshot.frame_id if snapshot is not None else "")
+                           snapshot.frame_id if snapshot is not None else "", resolved.condition)
 

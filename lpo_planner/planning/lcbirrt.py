@@ -99,14 +99,13 @@ class LatentTree:
         self.q = np.full((capacity, nq), np.nan)
         self.parent = np.full(capacity, -1)
         self.alive = np.zeros(capacity, dtype=bool)
-        self.edge_ok = np.zeros(capacity, dtype=bool)  # edge parent -> node checked valid
         self.edges: list[np.ndarray | None] = []  # the checked geodesic waypoints parent -> node
         self.n = 0
         self.add(z_root, -1, q_root)
-        self.edge_ok[0] = True  # the root has no incoming edge
+        self.edges[0] = q_root[None]  # the root: a checked "edge" of its own configuration
 
     def _grow(self) -> None:
-        for name in ("z", "u", "q", "parent", "alive", "edge_ok"):
+        for name in ("z", "u", "q", "parent", "alive"):
             a = getattr(self, name)
             setattr(self, name, np.concatenate([a, np.full_like(a, np.nan if name == "q" else 0)]))
         self.parent[self.n:] = -1
@@ -119,16 +118,14 @@ class LatentTree:
         i = self.n
         self.z[i], self.u[i], self.parent[i], self.alive[i] = z, ndtr(z), parent, True
         self.q[i] = np.nan if q is None else q
-        if i == len(self.edges):
-            self.edges.append(None)
-        self.set_edge(i, edge)
+        self.edges.append(edge)
         self.n += 1
         return i
 
     def set_edge(self, i: int, edge: np.ndarray | None) -> None:
-        """Record node i's incoming edge as checked (its waypoints) or unchecked (None)."""
+        """Record node i's incoming edge as checked (its waypoints) or unchecked (None); a node's
+        edge is checked exactly when ``edges[i] is not None``."""
         self.edges[i] = edge
-        self.edge_ok[i] = edge is not None
 
     def dense_path(self, i: int) -> np.ndarray:
         """The checked waypoints root -> node i (every edge on the way must be checked)."""
@@ -426,7 +423,7 @@ class LCBiRRT(Planner):
                     tree.delete_branch(i)
                     return i
                 tree.q[i] = q
-            if not tree.edge_ok[i]:
+            if tree.edges[i] is None:
                 p = int(tree.parent[i])
                 edge = self._edge(tree.q[p], tree.q[i], ctx)
                 if edge is not None:

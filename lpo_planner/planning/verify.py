@@ -16,7 +16,7 @@ verification accepts ||h|| <= 1e-3 (``VERIFY_TOLERANCE``), ten times looser, so 
 waypoint passes with margin while a start state measured on a real robot (joint encoders: a few
 1e-4) is still accepted. Steps: the geodesic's projected steps exceed delta by a hair (the
 projection adds a normal correction of order curvature x delta^2), so the step bound is
-delta x (1 + ``STEP_SLACK``), 10 % slack, rather than splitting nearly every step in two.
+delta x (1 + ``geodesic.STEP_SLACK``), 10 % slack, rather than splitting nearly every step in two.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..collision import CollisionChecker
-from ..geodesic import GEODESIC_MAX_STEP_RATIO, GEODESIC_STEP_RAD, STEP_SLACK, max_step_for, split_projected
+from ..geodesic import GEODESIC_MAX_STEP_RATIO, GEODESIC_STEP_RAD, max_step_for, split_projected
 from ..scenarios import Scenario
 
 PROJECTION_TOLERANCE = 1e-4

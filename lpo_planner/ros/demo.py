@@ -23,13 +23,12 @@ import numpy as np
 import rclpy
 
 from ..bench.timing import machine_description
-from ..geometry import GridSpec
-from ..grid import voxelize_boxes
 from ..plot import PlotItem, plot_paths
 from ..problems import load_problem
 from ..scenarios import load_scenario
 from .client import NodeProcess, PlanClient, init_client_context, isolated_ros_environment
 from .conversions import joint_trajectory_to_arrays
+from .tools import scene_map
 
 DEMO_PROBLEMS = {"panda_orientation": 3, "panda_dual": 1, "panda_dual_orientation": 1}
 """The committed held-out problem shown per scenario."""
@@ -78,8 +77,7 @@ def run_demo(out_png: Path = Path("demo_plan.png"), time_limit_s: float = 20.0, 
             for name, index in DEMO_PROBLEMS.items():
                 s = load_scenario(name)
                 p = load_problem(s, index)
-                grid = GridSpec(s.grid.origin_m, s.grid.resolution_m / MAP_SUBDIVISION, tuple(n * MAP_SUBDIVISION for n in s.grid.shape))
-                occupancy = voxelize_boxes(list(s.fixed_boxes) + list(p.scene.boxes), grid)
+                occupancy, grid = scene_map(name, index, MAP_SUBDIVISION)
                 client.publish_map(occupancy, grid)
                 sequence += 1
                 end = time.monotonic() + 20

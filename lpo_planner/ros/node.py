@@ -234,16 +234,11 @@ class PlannerNode(Node):
             self.trajectory_pub.publish(response.trajectory)
             try:
                 scenario_obj = self.service.scenarios[outcome.scenario]
-                self.marker_pub.publish(path_markers(scenario_obj, outcome.result.path, self._condition(outcome, request),
+                self.marker_pub.publish(path_markers(scenario_obj, outcome.result.path, outcome.condition,
                                                      outcome.frame_id, self.get_clock().now().to_msg()))
             except Exception as exc:  # noqa: BLE001 - markers are a courtesy
                 self.get_logger().error(f"could not publish markers: {exc}")
         return response
-
-    def _condition(self, outcome: PlanOutcome, request: PlanPath.Request) -> np.ndarray:
-        s = self.service.scenarios[outcome.scenario]
-        c = np.asarray(request.condition, dtype=float)
-        return c if c.size else np.asarray(s.constraint.default_condition, dtype=float).reshape(-1)
 
     def _fill(self, response: PlanPath.Response, outcome: PlanOutcome) -> None:
         response.success = outcome.success
