@@ -45,7 +45,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={package_name: ["problem_sets/*.npz"]},
+    package_data={package_name: ["problem_sets/*.npz", "problem_sets/*.json"]},
     data_files=data_files,
     install_requires=["setuptools"],
     zip_safe=False,

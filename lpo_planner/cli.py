@@ -111,6 +111,21 @@ def cmd_make_problems(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_check_problems(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import torch
+
+    from .bench.solvability import replace_unsolvable
+
+    torch.set_num_threads(1)
+    made = replace_unsolvable(args.scenario, args.problems, args.time_limit, tuple(args.planner),
+                              Path(args.models) if args.models else None, replace=args.replace)
+    for rep in made:
+        print(f"replaced {rep.scenario} #{rep.index}: seed {rep.old_seed} -> {rep.new_seed}")
+    return 0
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -287,6 +302,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", nargs="+", default=["panda_orientation", "panda_dual", "panda_dual_orientation"])
     p.add_argument("--n", type=int, default=100, help="problems per scenario (default 100)")
     p.set_defaults(func=cmd_make_problems)
+    p = sub.add_parser("check-problems", help="check that committed problems are solvable; replace those none solves")
+    p.add_argument("--scenario", required=True, choices=SCENARIO_CHOICES)
+    p.add_argument("--problems", type=int, nargs="+", required=True, help="problem indices")
+    p.add_argument("--time-limit", type=float, default=60.0, help="seconds per planner (default 60)")
+    p.add_argument("--planner", nargs="+", default=["cbirrt2", "lcbirrt_lpo", "ompl_rrtconnect"],
+                   help="planners tried in turn (default cbirrt2 lcbirrt_lpo ompl_rrtconnect)")
+    p.add_argument("--replace", action="store_true",
+                   help="redraw each problem none solves and record it in problem_sets/replacements.json")
+    p.add_argument("--models", default=None, help="models root for the learned planners (default: shipped)")
+    p.set_defaults(func=cmd_check_problems)
+
     p = sub.add_parser("train", help="train a scenario's networks from a generated data set")
     p.add_argument("--scenario", required=True)
     p.add_argument("--data", required=True, help="data folder (the --out of generate, or its scenario subfolder)")

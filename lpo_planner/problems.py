@@ -27,6 +27,8 @@ PROBLEM_SET_SIZE = 100
 REPLACEMENT_OFFSET = 100_000
 """A problem whose seed fails is redrawn from seed + this offset (recorded in ``replaced``)."""
 PROBLEM_SET_DIR = Path(__file__).resolve().parent / "problem_sets"
+REPLACEMENTS_FILE = PROBLEM_SET_DIR / "replacements.json"
+"""Recorded replacements of problems no planner solved (``bench.solvability``)."""
 
 
 @dataclass(frozen=True)
@@ -63,10 +65,17 @@ def problem_set_path(scenario: str) -> Path:
     return PROBLEM_SET_DIR / f"{scenario}.npz"
 
 
-def write_problem_set(scenario: Scenario, n: int = PROBLEM_SET_SIZE, path: Path | None = None, progress=None) -> ProblemSet:
-    """Draw problems ``BENCHMARK_SEED_BASE + k`` for k < n and save them (compressed npz)."""
+def write_problem_set(scenario: Scenario, n: int = PROBLEM_SET_SIZE, path: Path | None = None, progress=None,
+                      replacements: Path = REPLACEMENTS_FILE) -> ProblemSet:
+    """Draw problems ``BENCHMARK_SEED_BASE + k`` for k < n and save them (compressed npz);
+    problems with a recorded replacement (``REPLACEMENTS_FILE``) come from its new seed."""
     problems, replaced = [], np.full(n, -1)
+    redrawn = {r["index"]: r for r in load_replacements(replacements) if r["scenario"] == scenario.name}
     for k in range(n):
+        if k in redrawn:  # a recorded replacement of an unsolvable problem: keep it
+            replaced[k] = redrawn[k]["old_seed"]
+            problems.append(make_problem(scenario, redrawn[k]["new_seed"]))
+            continue
         try:
             problems.append(make_problem(scenario, BENCHMARK_SEED_BASE + k))
         except RuntimeError:  # no valid start/goal for this seed: replace it, and record that
@@ -74,14 +83,22 @@ def write_problem_set(scenario: Scenario, n: int = PROBLEM_SET_SIZE, path: Path 
             problems.append(make_problem(scenario, BENCHMARK_SEED_BASE + REPLACEMENT_OFFSET + k))
         if progress is not None:
             progress(k + 1, n)
+    path = path or problem_set_path(scenario.name)
+    ps = _problem_set_of(scenario.name, problems, replaced)
+    _save(ps, path)
+    return ps
+
+
+def _problem_set_of(name: str, problems: list[Problem], replaced: np.ndarray) -> ProblemSet:
+    n = len(problems)
     k_boxes = max(len(p.scene.boxes) for p in problems)
     centres = np.zeros((n, k_boxes, 3))
     sizes = np.zeros((n, k_boxes, 3))  # size 0: no box in that slot
     for i, p in enumerate(problems):
         for j, b in enumerate(p.scene.boxes):
             centres[i, j], sizes[i, j] = b.center_m, b.size_m
-    ps = ProblemSet(
-        scenario.name,
+    return ProblemSet(
+        name,
         np.array([p.scene.seed for p in problems]),
         np.array([p.condition for p in problems]).reshape(n, -1),
         np.array([p.start for p in problems]),
@@ -89,16 +106,41 @@ def write_problem_set(scenario: Scenario, n: int = PROBLEM_SET_SIZE, path: Path 
         centres,
         sizes,
         np.array([p.direct_path_collides for p in problems]),
-        replaced,
+        np.asarray(replaced),
     )
-    path = path or problem_set_path(scenario.name)
+
+
+def _save(ps: ProblemSet, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, scenario=np.array(scenario.name), **{
+    np.savez_compressed(tmp, scenario=np.array(ps.scenario), **{
         k: getattr(ps, k) for k in ("seeds", "conditions", "starts", "goals", "box_centres_m", "box_sizes_m",
                                     "direct_path_collides", "replaced")})
     tmp.replace(path)
-    return ps
+
+
+def replace_problems(ps: ProblemSet, new: dict[int, Problem], original_seeds: dict[int, int],
+                     path: Path | None = None) -> ProblemSet:
+    """``ps`` with problem ``k`` replaced by ``new[k]`` (its ``replaced`` entry set to
+    ``original_seeds[k]``), saved to ``path`` (default: the committed set). Returns the new set."""
+    from .scenarios import load_scenario
+
+    scenario = load_scenario(ps.scenario)
+    problems = [new[k] if k in new else load_problem(scenario, k, ps) for k in range(len(ps))]
+    replaced = ps.replaced.copy()
+    for k, seed in original_seeds.items():
+        replaced[k] = seed
+    out = _problem_set_of(ps.scenario, problems, replaced)
+    _save(out, Path(path) if path else problem_set_path(ps.scenario))
+    return out
+
+
+def load_replacements(path: Path = REPLACEMENTS_FILE) -> list[dict]:
+    """The recorded problem replacements (dicts with scenario, index, old_seed, new_seed, reason
+    and the evidence); empty when none were made."""
+    import json
+
+    return json.loads(path.read_text()) if path.is_file() else []
 
 
 def load_problem_set(scenario: str, path: Path | None = None) -> ProblemSet:

@@ -24,6 +24,7 @@ from lpo_planner.planning import (
 )
 from lpo_planner.problems import load_problem
 from lpo_planner.scenarios import load_scenario
+from lpo_planner.scene import make_problem
 from path_checks import independent_check
 
 # Easy committed problems (CBiRRT2 solves each within about 1 s here with seed 0; the measured
@@ -91,7 +92,9 @@ def test_same_seed_gives_the_same_path(orientation):
 
 def test_time_limit_is_respected(scenarios):
     scenario = scenarios["panda_dual"]
-    p = load_problem(scenario, 2)  # not solved by CBiRRT2 within 30 s here
+    # seed 500002, panda_dual's original problem 2: CBiRRT2 and LCBiRRT-LPO did not solve it
+    # in 60 s (it is replaced in the committed set, problem_sets/replacements.json)
+    p = make_problem(scenario, 500_002)
     planner = make_planner("cbirrt2", scenario, p.scene.boxes)
     t0 = time.perf_counter()
     result = planner.plan(p.start, p.goal, p.condition, time_limit_s=0.2, seed=0)
