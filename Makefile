@@ -1,5 +1,6 @@
 # PyPI route (no system ROS; Python 3.11): `make test`, `make demo`.
 # ROS users with a colcon workspace: see docs/ros_build.md.
+SHELL := /bin/bash
 VENV_PYTHON := .venv/bin/python
 # Extra pytest arguments, e.g. make test PYTEST_ARGS="-k conversions -x"
 PYTEST_ARGS ?=
@@ -17,10 +18,25 @@ demo: setup
 	bash scripts/demo.sh
 
 # Regenerate every scenario's data set (into data/, not committed) and train its models into
-# models/<scenario>/ from scratch. Long: tens of minutes per scenario on 2 cores (README).
+# models/<scenario>/ from scratch, with the sizes and schedules of the shipped models (their
+# model cards record them). Long: about three hours on 2 cores (README, Shipped models).
 SCENARIOS := panda_orientation panda_dual panda_dual_orientation
+GEN_panda_orientation := --scenes 2000
+GEN_panda_dual := --size 50000
+GEN_panda_dual_orientation := --size 50000
+TRAIN_panda_orientation := --cvae-beta 0.03 --cvae-steps 24000 --validity-steps 6000 --distance-steps 8000
+TRAIN_panda_dual := --cvae-steps 40000
+TRAIN_panda_dual_orientation := --cvae-steps 40000
 models: setup
 	for s in $(SCENARIOS); do \
-	  .venv/bin/lpo-planner generate --scenario $$s --out data && \
-	  .venv/bin/lpo-planner train --scenario $$s --data data --out models/$$s || exit 1; \
+	  case $$s in \
+	    panda_orientation) gen="$(GEN_panda_orientation)"; train="$(TRAIN_panda_orientation)";; \
+	    panda_dual) gen="$(GEN_panda_dual)"; train="$(TRAIN_panda_dual)";; \
+	    panda_dual_orientation) gen="$(GEN_panda_dual_orientation)"; train="$(TRAIN_panda_dual_orientation)";; \
+	  esac; \
+	  start=$$SECONDS; \
+	  .venv/bin/lpo-planner generate --scenario $$s --out data $$gen && \
+	  echo "$$s: data in $$((SECONDS - start)) s" && \
+	  .venv/bin/lpo-planner train --scenario $$s --data data --out models/$$s $$train || exit 1; \
+	  echo "$$s: data and models in $$((SECONDS - start)) s"; \
 	done

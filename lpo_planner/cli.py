@@ -184,6 +184,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg.cvae.beta_max = args.cvae_beta
     if args.encoder is not None:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
+    if args.paper_heads:
+        cfg.validity.decoded_input = cfg.distance.decoded_input = False
     if args.cvae_steps is not None:
         cfg.cvae.warmup_steps = min(cfg.cvae.warmup_steps, args.cvae_steps // 3)
     only = tuple(args.only) if args.only else NETWORKS
@@ -330,6 +332,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
     p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
     p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")
+    p.add_argument("--paper-heads", action="store_true",
+                   help="validity/distance heads on (z, c, grid features) only, as the paper (default: also D(z, c))")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads (default 1: on a busy 2-core machine more threads run several times slower)")
     p.set_defaults(func=cmd_train)

@@ -49,6 +49,34 @@ def test_shapes_and_gradient_flow(dual):
     assert torch.allclose(g1[0], g[3], atol=1e-6) and torch.allclose(d1[0], d[3], atol=1e-6)
 
 
+def test_decoded_input_head(tmp_path, dual):
+    """A head that also sees D(z, c): its gradient in z flows through the decoder, it refuses to
+    run without its CVAE, and load_models wires the CVAE in."""
+    cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
+    cfg = {"hidden": [32, 32], "decoded_input": dual.robot.nq}
+    dist = build_network("distance", dual, **cfg).eval()
+    feats = dist.encode(torch.rand(1, 32, 32, 32))[0]
+    z, c = torch.randn(6, 8), torch.rand(6, 3)
+    with pytest.raises(RuntimeError, match="attach_cvae"):
+        dist.gradient(feats, z, c)
+    dist.attach_cvae(cvae)
+    _, g = dist.gradient(feats, z, c)
+    # the decoder's part of the gradient: the same head with a zeroed decoded input differs
+    blind = build_network("distance", dual, **cfg).eval()
+    blind.load_state_dict(dist.state_dict())
+    blind.head[0].weight.data[:, -dual.robot.nq:] = 0
+    blind.attach_cvae(cvae)
+    _, g_blind = blind.gradient(feats, z, c)
+    assert torch.isfinite(g).all() and not torch.allclose(g, g_blind)
+    save_network(tmp_path, "cvae", dual, cvae, {"hidden": [32, 32]})
+    save_network(tmp_path, "distance", dual, dist, cfg)
+    models = load_models(tmp_path, dual, require=("cvae", "distance"))
+    d_back, g_back = models.distance.gradient(feats, z, c)
+    assert torch.allclose(g_back, g, atol=1e-6)
+    with pytest.raises(ValueError, match="decoded joints"):
+        dist.attach_cvae(build_network("cvae", load_scenario("panda_orientation"), hidden=(8,)))
+
+
 def test_mlp_encoder_option(single):
     net = build_network("distance", single, encoder="mlp", hidden=(16,))
     net.eval()
@@ -113,3 +141,21 @@ def test_tiny_distance_training_lowers_the_error(single):
     res = train_scene_net(net, data, distance_loss, distance_val_metric, cfg, "test", progress=False)
     assert res.history[-1][1] < res.history[0][1]
     assert res.best_val < 0.05
+
+
+@pytest.mark.parametrize("decoded", [False, True])
+def test_numpy_validity_head_matches_torch(dual, decoded):
+    """The planner's numpy copy of the validity head (and of the decoder it may take) computes
+    the same logits as the torch network."""
+    from lpo_planner.planning.lcbirrt import _NumpyHead
+
+    cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
+    net = build_network("validity", dual, hidden=(16, 16), decoded_input=dual.robot.nq if decoded else 0).eval()
+    net.attach_cvae(cvae)
+    c = torch.tensor([[0.32, 0.07, 0.55]])
+    feats = net.encode(torch.rand(1, 32, 32, 32))[0]
+    z = torch.randn(9, 8)
+    with torch.no_grad():
+        want = net.head_forward(feats, z, c.expand(9, -1)).double().numpy()
+    got = _NumpyHead(net, feats, c, cvae).logit(z.double().numpy())
+    assert np.allclose(got, want, atol=1e-4)

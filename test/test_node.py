@@ -17,6 +17,7 @@ import yaml
 from lpo_planner.geometry import GridSpec
 from lpo_planner.grid import voxelize_boxes
 from lpo_planner.problems import load_problem
+from lpo_planner.scene import make_problem
 from lpo_planner.ros.demo import CONFIG
 from lpo_planner.ros.client import NodeProcess, PlanClient, init_client_context, isolated_ros_environment
 from lpo_planner.ros.conversions import joint_trajectory_to_arrays, numpy_to_voxel_grid
@@ -248,7 +249,9 @@ def test_two_clients_at_once_and_a_map_update_during_a_plan(node, scenarios):
     proc, client = node
     *_, sequence = _publish(client, scenarios, "panda_orientation", proc)
     s = scenarios["panda_orientation"]
-    hard = load_problem(s, 4)  # LCBiRRT-LPO does not solve it within 4 s (here: 10 s)
+    # seed 500047, the original orientation problem 47: no planner solved it in 60 s (replaced
+    # in the committed set, problem_sets/replacements.json), so it runs to the 4 s limit
+    hard = make_problem(s, 500_047)
     other = PlanClient(name="second_client")
     assert other.wait_for_node(30)
     slow = client.request(s.robot.joint_names, hard.start, hard.goal, allowed_planning_time=4.0, seed=1)

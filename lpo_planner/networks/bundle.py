@@ -31,7 +31,7 @@ class ModelError(ValueError):
 
 def build_network(kind: str, scenario: Scenario, **config) -> nn.Module:
     """A fresh network of ``kind`` ("cvae", "validity", "distance") sized for ``scenario``;
-    ``config`` overrides architecture options (hidden, features, encoder)."""
+    ``config`` overrides architecture options (hidden, features, encoder, decoded_input)."""
     con = scenario.constraint
     if kind == "cvae":
         return CVAE(scenario.robot.nq, con.condition_dim, scenario.latent_dim, scenario.robot.lower_rad,
@@ -112,4 +112,7 @@ def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("c
     for p in (n.parameters() for n in nets.values()):
         for t in p:
             t.requires_grad_(False)
+    for kind in ("validity", "distance"):
+        if kind in nets:
+            nets[kind].attach_cvae(nets["cvae"])
     return ScenarioModels(scenario.name, nets["cvae"], nets.get("validity"), nets.get("distance"), card)

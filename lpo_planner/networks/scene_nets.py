@@ -6,6 +6,12 @@
 with respect to z moves latent waypoints away from obstacles (paper eq. 2-3).
 
 Both are scene-batched: ``encode`` runs once per grid, ``head`` on many (z, c) per grid.
+
+With ``decoded_input`` (the shipped default) the head also sees the decoded configuration
+D(z, c), scaled to [-1, 1]: the network is then a function of z as the paper's, but it need not
+re-learn the decoder, which measurably helps (README, Shipped models). Such a head needs its
+scenario's CVAE: ``attach_cvae`` (``bundle.load_models`` does it); the CVAE is not part of the
+head's weights, and gradients with respect to z flow through the decoder.
 """
 
 from __future__ import annotations
@@ -35,12 +41,21 @@ class SceneHead(nn.Module):
     """
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int, encoder: str,
-                 hidden: tuple[int, ...], activation: type[nn.Module]) -> None:
+                 hidden: tuple[int, ...], activation: type[nn.Module], decoded_input: int = 0) -> None:
         super().__init__()
         self.latent_dim, self.cond_dim = latent_dim, cond_dim
+        self.decoded_input = int(decoded_input)
+        """Size of the decoded configuration the head also takes (nq), 0: none (the paper's)."""
         self.c_norm = Normalizer(c_lower, c_upper) if cond_dim else None
         self.encoder = make_grid_encoder(encoder, features)
-        self.head = _mlp([latent_dim + cond_dim + features, *hidden, 1], activation)
+        self.head = _mlp([latent_dim + cond_dim + features + self.decoded_input, *hidden, 1], activation)
+        self._cvae: list = []  # a plain list: the CVAE is not a submodule (not in this head's weights)
+
+    def attach_cvae(self, cvae) -> None:
+        """Give a ``decoded_input`` head its scenario's CVAE (frozen by the caller)."""
+        if self.decoded_input and cvae.nq != self.decoded_input:
+            raise ValueError(f"this head takes {self.decoded_input} decoded joints, the CVAE gives {cvae.nq}")
+        self._cvae[:] = [cvae]
 
     def encode(self, grid: torch.Tensor) -> torch.Tensor:
         """(S, 32, 32, 32) grids -> (S, features)."""
@@ -51,10 +66,14 @@ class SceneHead(nn.Module):
 
     def head_forward(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
         """features (S, F) or (F,), z (S, N, dz) or (N, dz), c likewise -> (S, N) or (N,)."""
-        if self.c_norm is not None:
-            c = self.c_norm(c)
-        f = features.unsqueeze(-2).expand(*z.shape[:-1], features.shape[-1])
-        return self.head(torch.cat([z, c, f], dim=-1)).squeeze(-1)
+        parts = [z, self.c_norm(c) if self.c_norm is not None else c,
+                 features.unsqueeze(-2).expand(*z.shape[:-1], features.shape[-1])]
+        if self.decoded_input:
+            if not self._cvae:
+                raise RuntimeError("this head takes the decoded configuration: attach_cvae(cvae) first")
+            cvae = self._cvae[0]
+            parts.append(cvae.q_norm(cvae.decode(z, c)))
+        return self.head(torch.cat(parts, dim=-1)).squeeze(-1)
 
     def forward(self, grid: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
         return self.head_forward(self.encode(grid), z, c)
@@ -64,8 +83,8 @@ class ValidityNet(SceneHead):
     """Outputs logits; ``probability`` applies the sigmoid. Input grid: occupancy (0/1)."""
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int = 4, encoder: str = "conv",
-                 hidden: tuple[int, ...] = (256, 256, 256)) -> None:
-        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.LeakyReLU)
+                 hidden: tuple[int, ...] = (256, 256, 256), decoded_input: int = 0) -> None:
+        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.LeakyReLU, decoded_input)
 
     def probability(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.head_forward(features, z, c))
@@ -75,8 +94,8 @@ class DistanceNet(SceneHead):
     """Outputs d_min in metres, linear (no sigmoid: the reference's bug). Input grid: SDF (m)."""
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int = 16, encoder: str = "conv",
-                 hidden: tuple[int, ...] = (512, 512, 512)) -> None:
-        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.ReLU)
+                 hidden: tuple[int, ...] = (512, 512, 512), decoded_input: int = 0) -> None:
+        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.ReLU, decoded_input)
 
     def prepare(self, grid: torch.Tensor) -> torch.Tensor:
         return sdf_input(grid)

@@ -172,21 +172,50 @@ class LatentTree:
         return int(self.alive[: self.n].sum())
 
 
+class _NumpyDecoder:
+    """The CVAE decoder for one condition as numpy matrices: z (n, dz) -> the decoder's scaled
+    output (n, nq), i.e. q_norm(D(z, c)). The condition is folded into every layer's bias."""
+
+    def __init__(self, cvae, c: torch.Tensor) -> None:
+        mlp = cvae.decoder
+        cn = cvae.condition(c[0]).detach().double().numpy()
+        self.slope = float(getattr(mlp.act, "negative_slope", 0.0))
+        layers = [*mlp.layers, mlp.out]
+        self.w, self.b = [], []
+        for layer in layers:
+            w = layer.weight.detach().double().numpy()
+            k = w.shape[1] - len(cn)
+            self.w.append(w[:, :k])
+            self.b.append(layer.bias.detach().double().numpy() + w[:, k:] @ cn)
+
+    def __call__(self, z: np.ndarray) -> np.ndarray:
+        h = z
+        for k, (w, b) in enumerate(zip(self.w, self.b)):
+            h = h @ w.T + b
+            if k < len(self.w) - 1:
+                h = np.where(h > 0, h, self.slope * h)
+        return h
+
+
 class _NumpyHead:
     """The validity head as numpy matrices, for one-sample queries (a torch call costs ~0.5 ms
     of overhead for a 4-layer MLP; this costs ~20 us). The constant part of the input, the scaled
-    condition and the grid features, is folded into the first layer's bias."""
+    condition and the grid features, is folded into the first layer's bias; a head that also
+    takes the decoded configuration gets it from a numpy copy of the decoder."""
 
-    def __init__(self, net, features: torch.Tensor, c: torch.Tensor) -> None:
+    def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None) -> None:
         layers = [m for m in net.head if isinstance(m, torch.nn.Linear)]
         acts = [m for m in net.head if not isinstance(m, torch.nn.Linear)]
         self.slope = float(getattr(acts[0], "negative_slope", 0.0)) if acts else 0.0
         dz = net.latent_dim
         cn = net.c_norm(c[0]) if net.c_norm is not None else c[0]
-        const = torch.cat([cn, features]).double().numpy()
+        const = torch.cat([cn, features]).detach().double().numpy()
         w0 = layers[0].weight.detach().double().numpy()
+        k = dz + len(const)
+        self.decoder = _NumpyDecoder(cvae, c) if net.decoded_input else None
+        self.w_q = w0[:, k:] if net.decoded_input else None
         self.w = [w0[:, :dz]] + [l.weight.detach().double().numpy() for l in layers[1:]]
-        self.b = [layers[0].bias.detach().double().numpy() + w0[:, dz:] @ const] + [
+        self.b = [layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const] + [
             l.bias.detach().double().numpy() for l in layers[1:]]
 
     def logit(self, z: np.ndarray) -> np.ndarray:
@@ -194,6 +223,8 @@ class _NumpyHead:
         h = z
         for k, (w, b) in enumerate(zip(self.w, self.b)):
             h = h @ w.T + b
+            if k == 0 and self.decoder is not None:
+                h = h + self.decoder(z) @ self.w_q.T
             if k < len(self.w) - 1:
                 h = np.where(h > 0, h, self.slope * h)
         return h[:, 0]
@@ -219,7 +250,7 @@ class LatentModels:
         self.c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
         with torch.no_grad():
             self.v_feat, self.d_feat = features if features is not None else encode_scene(models, occupancy, sdf)
-            self._head = _NumpyHead(self.validity, self.v_feat, self.c)
+            self._head = _NumpyHead(self.validity, self.v_feat, self.c, self.cvae)
 
     def _c(self, n: int) -> torch.Tensor:
         return self.c.expand(n, -1)

@@ -7,6 +7,7 @@ data folder) -> validity network -> distance network (z = CVAE encoder mean of t
 
 from __future__ import annotations
 
+import copy
 import json
 import time
 from dataclasses import asdict, dataclass, field
@@ -52,7 +53,10 @@ def _validity_labels(scenario, cvae, cvae_cfg, scenes: SceneSet, data_dir: Path,
         with np.load(path, allow_pickle=False) as f:
             if float(f["cvae_key"]) == key and len(f["counts"]) == len(scenes):
                 offs = np.concatenate([[0], np.cumsum(f["counts"])])
-                return [(f["z"][a:b], f["c"][a:b], f["valid"][a:b]) for a, b in zip(offs[:-1], offs[1:])]
+                # read each array once: every f[name] decompresses it anew, and a slice of it
+                # would keep that whole copy alive (2000 scenes: tens of GB)
+                z, c, valid = f["z"], f["c"], f["valid"]
+                return [(z[a:b], c[a:b], valid[a:b]) for a, b in zip(offs[:-1], offs[1:])]
     labels = validity_labels_for_scenes(scenario, cvae, cvae_cfg, scenes.seeds, scenes.boxes, cfg.validity_labels_per_class,
                                         cfg.workers, desc=f"validity labels ({kind})")
     np.savez_compressed(path, cvae_key=key, counts=np.array([len(l.valid) for l in labels]),
@@ -106,8 +110,11 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
         if kind not in only:
             continue
         sc = cfg.validity if kind == "validity" else cfg.distance
-        net_cfg = {"features": sc.features, "encoder": sc.encoder, "hidden": list(sc.hidden)}
+        net_cfg = {"features": sc.features, "encoder": sc.encoder, "hidden": list(sc.hidden),
+                   "decoded_input": scenario.robot.nq if sc.decoded_input else 0}
         net = build_network(kind, scenario, **net_cfg).to(device)
+        frozen = copy.deepcopy(cvae).to(device).eval().requires_grad_(False)
+        net.attach_cvae(frozen)
         if kind == "validity":
             train_rows = _validity_labels(scenario, cvae, cvae_cfg, train_scenes, data_dir, "train", cfg)
             test_rows = _validity_labels(scenario, cvae, cvae_cfg, test_scenes, data_dir, "test", cfg)
@@ -118,8 +125,10 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
         else:
             train_data = _samples(train_scenes.sdf_m, _distance_rows(cvae, train_scenes))
             res = train_scene_net(net, train_data, distance_loss, distance_val_metric, sc, f"distance {scenario.name}", cfg.progress)
-            metrics = evaluate_distance(scenario, cvae, res.net.cpu(), test_scenes)
+            res.net.cpu().attach_cvae(frozen.cpu())
+            metrics = evaluate_distance(scenario, cvae, res.net, test_scenes)
         net = res.net.cpu()
+        net.attach_cvae(frozen.cpu())
         save_network(out_dir, kind, scenario, net, net_cfg)
         card["networks"][kind] = {"config": asdict(sc), "steps": res.steps, "best_val": res.best_val,
                                   "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in net.parameters()),

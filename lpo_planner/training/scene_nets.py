@@ -24,6 +24,9 @@ class SceneNetConfig:
     """Hyperparameters of a scene-conditioned head."""
 
     encoder: str = "conv"
+    decoded_input: bool = True
+    """The head also takes the decoded configuration D(z, c) (``networks.scene_nets``); False:
+    the paper's head on (z, c, features) only."""
     features: int = 16
     hidden: tuple[int, ...] = (512, 512, 512)
     steps: int = 4000
