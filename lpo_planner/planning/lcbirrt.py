@@ -185,15 +185,15 @@ class _NumpyDecoder:
         for layer in layers:
             w = layer.weight.detach().double().numpy()
             k = w.shape[1] - len(cn)
-            self.w.append(w[:, :k])
-            self.b.append(layer.bias.detach().double().numpy() + w[:, k:] @ cn)
+            self.w.append(np.ascontiguousarray(w[:, :k].T, dtype=np.float32))
+            self.b.append((layer.bias.detach().double().numpy() + w[:, k:] @ cn).astype(np.float32))
 
     def __call__(self, z: np.ndarray) -> np.ndarray:
-        h = z
+        h = np.asarray(z, dtype=np.float32)
         for k, (w, b) in enumerate(zip(self.w, self.b)):
-            h = h @ w.T + b
+            h = h @ w + b
             if k < len(self.w) - 1:
-                h = np.where(h > 0, h, self.slope * h)
+                h = np.maximum(h, self.slope * h)  # LeakyReLU (slope < 1)
         return h
 
 
@@ -213,21 +213,23 @@ class _NumpyHead:
         w0 = layers[0].weight.detach().double().numpy()
         k = dz + len(const)
         self.decoder = _NumpyDecoder(cvae, c) if net.decoded_input else None
-        self.w_q = w0[:, k:] if net.decoded_input else None
-        self.w = [w0[:, :dz]] + [l.weight.detach().double().numpy() for l in layers[1:]]
-        self.b = [layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const] + [
-            l.bias.detach().double().numpy() for l in layers[1:]]
+        f32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731 (float32: ~2x faster)
+        self.w_q = f32(w0[:, k:].T) if net.decoded_input else None
+        self.w = [f32(w0[:, :dz].T)] + [f32(l.weight.detach().double().numpy().T) for l in layers[1:]]
+        self.b = [f32(layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const)] + [
+            f32(l.bias.detach().double().numpy()) for l in layers[1:]]
 
     def logit(self, z: np.ndarray) -> np.ndarray:
-        """z (n, dz) -> logits (n,)."""
-        h = z
+        """z (n, dz) -> logits (n,), float64."""
+        h = np.asarray(z, dtype=np.float32)
+        q = self.decoder(h) if self.decoder is not None else None
         for k, (w, b) in enumerate(zip(self.w, self.b)):
-            h = h @ w.T + b
-            if k == 0 and self.decoder is not None:
-                h = h + self.decoder(z) @ self.w_q.T
+            h = h @ w + b
+            if k == 0 and q is not None:
+                h = h + q @ self.w_q
             if k < len(self.w) - 1:
-                h = np.where(h > 0, h, self.slope * h)
-        return h[:, 0]
+                h = np.maximum(h, self.slope * h)  # LeakyReLU (slope < 1)
+        return h[:, 0].astype(np.float64)
 
 
 def encode_scene(models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField
