@@ -21,10 +21,10 @@ demo: setup
 # models/<scenario>/ from scratch, with the sizes and schedules of the shipped models (their
 # model cards record them). Long: about three hours on 2 cores (README, Shipped models).
 SCENARIOS := panda_orientation panda_dual panda_dual_orientation
-GEN_panda_orientation := --scenes 2000
+GEN_panda_orientation :=
 GEN_panda_dual := --size 50000
 GEN_panda_dual_orientation := --size 50000
-TRAIN_panda_orientation := --cvae-beta 0.03 --cvae-steps 24000 --validity-steps 6000 --distance-steps 8000
+TRAIN_panda_orientation := --paper-heads
 TRAIN_panda_dual := --cvae-steps 40000
 TRAIN_panda_dual_orientation := --cvae-steps 40000
 models: setup

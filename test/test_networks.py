@@ -159,3 +159,19 @@ def test_numpy_validity_head_matches_torch(dual, decoded):
         want = net.head_forward(feats, z, c.expand(9, -1)).double().numpy()
     got = _NumpyHead(net, feats, c, cvae).logit(z.double().numpy())
     assert np.allclose(got, want, atol=1e-4)
+
+
+def test_cached_validity_labels_share_one_array(tmp_path, single):
+    """Cached labels are sliced from one array per field: reading the npz field once per scene
+    kept a full decompressed copy alive per slice (2000 scenes ran out of 24 GB)."""
+    from lpo_planner.training.pipeline import TrainConfig, _validity_labels
+
+    cvae = build_network("cvae", single, hidden=(8,))
+    key = float(sum(p.double().sum() for p in cvae.parameters()))
+    counts = np.array([3, 2, 4])
+    n = int(counts.sum())
+    np.savez_compressed(tmp_path / "validity_train.npz", cvae_key=key, counts=counts,
+                        z=np.arange(n * 5.0).reshape(n, 5), c=np.zeros((n, 0)), valid=np.arange(n) % 2 == 0)
+    rows = _validity_labels(single, cvae, {"hidden": [8]}, [None] * 3, tmp_path, "train", TrainConfig())
+    assert [len(r[0]) for r in rows] == [3, 2, 4] and rows[1][0][0, 0] == 15.0
+    assert rows[0][0].base is rows[2][0].base and rows[0][2].base is rows[1][2].base
