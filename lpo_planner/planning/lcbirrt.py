@@ -172,6 +172,19 @@ class LatentTree:
         return int(self.alive[: self.n].sum())
 
 
+def _leaky_mlp(h: np.ndarray, weights: list, biases: list, slope: float, first_extra: np.ndarray | None = None
+               ) -> np.ndarray:
+    """h (n, in) through float32 layers ``h @ w + b`` with LeakyReLU (slope < 1) between them;
+    ``first_extra`` (n, width) is added to the first layer's output (an input folded elsewhere)."""
+    for k, (w, b) in enumerate(zip(weights, biases)):
+        h = h @ w + b
+        if k == 0 and first_extra is not None:
+            h = h + first_extra
+        if k < len(weights) - 1:
+            h = np.maximum(h, slope * h)
+    return h
+
+
 class _NumpyDecoder:
     """The CVAE decoder for one condition as numpy matrices: z (n, dz) -> the decoder's scaled
     output (n, nq), i.e. q_norm(D(z, c)). The condition is folded into every layer's bias."""
@@ -189,12 +202,7 @@ class _NumpyDecoder:
             self.b.append((layer.bias.detach().double().numpy() + w[:, k:] @ cn).astype(np.float32))
 
     def __call__(self, z: np.ndarray) -> np.ndarray:
-        h = np.asarray(z, dtype=np.float32)
-        for k, (w, b) in enumerate(zip(self.w, self.b)):
-            h = h @ w + b
-            if k < len(self.w) - 1:
-                h = np.maximum(h, self.slope * h)  # LeakyReLU (slope < 1)
-        return h
+        return _leaky_mlp(np.asarray(z, dtype=np.float32), self.w, self.b, self.slope)
 
 
 class _NumpyHead:
@@ -222,14 +230,8 @@ class _NumpyHead:
     def logit(self, z: np.ndarray) -> np.ndarray:
         """z (n, dz) -> logits (n,), float64."""
         h = np.asarray(z, dtype=np.float32)
-        q = self.decoder(h) if self.decoder is not None else None
-        for k, (w, b) in enumerate(zip(self.w, self.b)):
-            h = h @ w + b
-            if k == 0 and q is not None:
-                h = h + q @ self.w_q
-            if k < len(self.w) - 1:
-                h = np.maximum(h, self.slope * h)  # LeakyReLU (slope < 1)
-        return h[:, 0].astype(np.float64)
+        extra = self.decoder(h) @ self.w_q if self.decoder is not None else None
+        return _leaky_mlp(h, self.w, self.b, self.slope, extra)[:, 0].astype(np.float64)
 
 
 def encode_scene(models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField

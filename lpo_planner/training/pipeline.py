@@ -128,7 +128,6 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
             res.net.cpu().attach_cvae(frozen.cpu())
             metrics = evaluate_distance(scenario, cvae, res.net, test_scenes)
         net = res.net.cpu()
-        net.attach_cvae(frozen.cpu())
         save_network(out_dir, kind, scenario, net, net_cfg)
         card["networks"][kind] = {"config": asdict(sc), "steps": res.steps, "best_val": res.best_val,
                                   "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in net.parameters()),
