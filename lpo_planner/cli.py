@@ -60,7 +60,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     limit = args.time_limit if args.time_limit is not None else (QUICK_TIME_LIMIT_S if args.quick else DEFAULT_TIME_LIMIT_S)
     config = BenchConfig(scenarios=tuple(args.scenario), rows=tuple(args.planner or ()), problems=problems,
                          time_limit_s=limit, seeds=args.seeds, out_dir=Path(args.out),
-                         models_root=Path(args.models) if args.models else None, progress=not args.no_progress)
+                         models_root=Path(args.models) if args.models else None, progress=not args.no_progress,
+                         resume=args.resume)
     result = run_benchmark(config)
     machine = machine_description()
     written = write_reports(result, machine)
@@ -299,6 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="10 problems per scenario, 5 s limit")
     p.add_argument("--models", default=None, help="models root for the learned planners (default: the shipped models/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the runs already in OUT/runs.csv and run only the missing ones (same time limit)")
     p.set_defaults(func=cmd_bench)
     p = sub.add_parser("make-problems", help="(re)write the committed benchmark problem sets")
     p.add_argument("--scenario", nargs="+", default=["panda_orientation", "panda_dual", "panda_dual_orientation"])

@@ -12,6 +12,8 @@ Projection is paper eq. (1): q <- q - lambda J(q)^+ h(q), iterated until ||h|| <
 from __future__ import annotations
 
 import abc
+import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +22,14 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
 from .robot import RobotModel
+
+
+@functools.lru_cache(maxsize=16)
+def _damping_eye(dim: int, damping: float) -> np.ndarray:
+    """damping * I (dim x dim), made once per size (read-only: shared between calls)."""
+    eye = damping * np.eye(dim)
+    eye.flags.writeable = False
+    return eye
 
 
 def _solve_spd(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
@@ -141,7 +151,7 @@ def _axis_rows(
     da = -br @ (skew_axis @ jac_local[3:])
     denom = 1.0 + ab[2]
     h = ab[:2] / denom
-    jac = da[:2] / denom - np.outer(ab[:2] / denom**2, da[2])
+    jac = da[:2] / denom - (ab[:2] / denom**2)[:, None] * da[2]  # outer product without np.outer's overhead
     return h, jac
 
 
@@ -210,10 +220,13 @@ class ClosedChainConstraint(Constraint):
             raise ValueError(f"a closed chain needs a robot with two hands, {robot.name} has {len(robot.ee_frame_ids)}")
         self.left_id, self.right_id = robot.ee_frame_ids
         self._cache_c: np.ndarray | None = None
+        self._cache_key: bytes | None = None
 
     def _set_condition(self, c: np.ndarray) -> None:
         """Cache what depends on c only: T_c^-1 and the tray normal in the left hand frame."""
-        if self._cache_c is None or not np.array_equal(self._cache_c, c):
+        key = np.asarray(c, dtype=float).tobytes()  # ~0.3 us; array_equal costs ~4 us per call
+        if key != self._cache_key:
+            self._cache_key = key
             self._cache_c = np.array(c, dtype=float)
             self._tc_inv = hand_to_hand_transform(c).inverse()
             self._tray_normal = tray_placement(c).rotation[:, 2].copy()
@@ -306,25 +319,28 @@ def project(
         c = constraint.check_condition(c)
     elif c is None:
         c = constraint.default_condition
+    # hot loop (every planner's projections): ndarray methods and a dot product instead of the
+    # np.clip / np.linalg.norm wrappers, which cost a few microseconds of overhead per call
     lower, upper = robot.lower_rad, robot.upper_rad
-    q = np.clip(q0, lower, upper)
-    eye = damping * np.eye(constraint.dim)
+    q = np.asarray(q0, dtype=float).clip(lower, upper)
+    eye = _damping_eye(constraint.dim, damping)
     norm = np.inf
     for it in range(max_iterations + 1):
         h, jac = constraint.value_and_jacobian(q, c)
-        norm = float(np.linalg.norm(h))
+        norm = math.sqrt(h @ h)
         if norm <= tolerance:
             return ProjectionResult(q, True, it, norm, "converged")
-        if not np.isfinite(norm) or it == max_iterations:
+        if not math.isfinite(norm) or it == max_iterations:
             break
-        y, info = _solve_spd(jac @ jac.T + eye, h)
+        jjt = jac @ jac.T
+        y, info = _solve_spd(jjt + eye, h)
         if info != 0:  # singular even with damping: least squares
-            y = np.linalg.lstsq(jac @ jac.T, h, rcond=None)[0]
+            y = np.linalg.lstsq(jjt, h, rcond=None)[0]
         dq = jac.T @ y
-        biggest = np.max(np.abs(dq))
+        biggest = abs(dq).max()
         if biggest > max_step_rad:
             dq *= max_step_rad / biggest
-        q = np.clip(q - step * dq, lower, upper)
+        q = (q - step * dq).clip(lower, upper)
     reason = "diverged" if not np.isfinite(norm) else "max_iterations"
     return ProjectionResult(q, False, max_iterations, norm, reason)
 

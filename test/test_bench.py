@@ -11,7 +11,7 @@ import math
 import pytest
 from path_checks import independent_check
 
-from lpo_planner.bench.planners import CSV_COLUMNS, DEFAULT_ROWS, RunRecord, select_rows
+from lpo_planner.bench.planners import CSV_COLUMNS, DEFAULT_ROWS, BenchConfig, RunRecord, read_runs, run_benchmark, select_rows
 from lpo_planner.bench.report import markdown_table, summarize
 from lpo_planner.cli import main
 from lpo_planner.planning import PLANNERS, PlanStatus, make_planner
@@ -94,3 +94,21 @@ def test_ompl_peer_solves_an_easy_problem_and_the_path_verifies():
     assert len(result.tree_sizes) == 2 and min(result.tree_sizes) >= 1
     independent_check(scenario, problem, result.path)
     assert result.trajectory is not None and result.trajectory.check_limits()
+
+
+def test_resume_runs_only_the_missing_problems_and_keeps_the_limit(tmp_path):
+    out = tmp_path / "bench"
+    first = run_benchmark(BenchConfig(scenarios=("panda_orientation",), rows=("cbirrt2",), problems=1,
+                                      time_limit_s=2.0, out_dir=out, progress=False))
+    assert [(r.problem, r.planner) for r in first.records] == [(0, "cbirrt2")]
+    kept = read_runs(out / "runs.csv")
+    assert kept == first.records  # the CSV reads back to the same records (types included)
+    more = run_benchmark(BenchConfig(scenarios=("panda_orientation",), rows=("cbirrt2",), problems=2,
+                                     time_limit_s=2.0, out_dir=out, progress=False, resume=True))
+    assert [(r.problem, r.planner) for r in more.records] == [(0, "cbirrt2"), (1, "cbirrt2")]
+    assert more.records[0] == kept[0]  # problem 0 was not run again
+    assert len(read_runs(out / "runs.csv")) == 2
+    with pytest.raises(ValueError, match="2.0 s limit"):
+        run_benchmark(BenchConfig(scenarios=("panda_orientation",), rows=("cbirrt2",), problems=3,
+                                  time_limit_s=5.0, out_dir=out, progress=False, resume=True))
+    assert len(read_runs(out / "runs.csv")) == 2  # the refused resume left the runs alone

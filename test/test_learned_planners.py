@@ -93,6 +93,37 @@ def test_lpo_repairs_a_path_that_plain_lcbirrt_replans(setup):
     independent_check(scenario, problem, dense.path)
 
 
+def test_a_boxed_in_tree_grows_by_checked_configuration_steps(setup):
+    """Problem 15 starts under the shelf: without help the start tree stays at one node while
+    the goal tree grows (run 1). The stuck tree is found and grown by ConstrainedExtendQ; every
+    node it gains is exactly valid and on the manifold."""
+    scenario, _ = setup
+    problem, planner = _planner(setup, 15)
+    planner.prepare(problem.condition)
+    z_start, z_goal = planner._bound.encode(np.stack([problem.start, problem.goal]))
+    t_start, t_goal = LatentTree(z_start, problem.start), LatentTree(z_goal, problem.goal)
+    for _ in range(20):
+        t_goal.add(z_goal, 0)
+    assert planner._stuck_tree(t_start, t_goal) is t_start and planner._stuck_tree(t_goal, t_start) is t_start
+    assert planner.options.stuck_ratio > 0
+    balanced = LatentTree(z_goal, problem.goal)
+    for _ in range(5):
+        balanced.add(z_goal, 0)
+    assert planner._stuck_tree(t_start, balanced) is None  # 1 node against 6: under the ratio 10
+    ctx = _context(planner, problem)
+    for _ in range(30):
+        planner._random_extend_q(t_start, ctx.rng, ctx)
+    assert t_start.size > 1
+    fresh = scenario.collision_checker(problem.condition, list(problem.scene.boxes))
+    for i in range(1, t_start.n):
+        q = t_start.q[i]
+        assert fresh.is_valid(q) and np.linalg.norm(scenario.constraint.value(q, problem.condition)) <= 1e-4
+        assert t_start.edges[i] is not None  # its incoming edge was checked
+    off = make_planner("lcbirrt_lpo", scenario, problem.scene.boxes, models=setup[1], stuck_ratio=0.0,
+                       occupancy=problem.scene.occupancy, sdf=problem.scene.sdf)
+    assert off._stuck_tree(t_start, t_goal) is None  # stuck_ratio 0: the paper's loop
+
+
 @pytest.mark.parametrize("scenario_name, index", [("panda_orientation", 8), ("panda_dual", 6),
                                                   ("panda_dual_orientation", 7)])
 @pytest.mark.parametrize("name", ["latent_sampling", "lcbirrt", "lcbirrt_lpo"])

@@ -7,7 +7,10 @@ ProjectedStateSpace + RRTConnect). Each row plans problems ``0 .. n-1`` of a sce
 committed set (``lpo_planner/problem_sets``) with seeds ``0 .. K-1`` under the same time limit;
 planners are built per problem by ``planning.factory.planner_for_problem`` (outside the timing;
 learned rows load the shipped models). Runs go to ``runs.csv`` as they finish, so an
-interrupted benchmark keeps what it measured; ``report.py`` writes the summaries and plots.
+interrupted benchmark keeps what it measured, and ``resume=True`` continues it: the runs
+already in ``runs.csv`` are kept and skipped, the others appended. All rows of one problem run
+together, so per-problem comparisons stay within one sitting. ``report.py`` writes the
+summaries and plots.
 
 Usage::
 
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -90,6 +94,8 @@ class BenchConfig:
         out_dir: output folder (created).
         models_root: models for the learned rows (None: the shipped ``models/``).
         progress: show a tqdm progress bar.
+        resume: keep the runs already in ``out_dir/runs.csv`` and run only the missing ones
+            (False: start a new ``runs.csv``).
     """
 
     scenarios: Sequence[str] = SCENARIOS
@@ -100,6 +106,7 @@ class BenchConfig:
     out_dir: Path = Path("bench_results")
     models_root: Path | None = None
     progress: bool = True
+    resume: bool = False
 
     def __post_init__(self) -> None:
         if self.problems < 1 or self.seeds < 1:
@@ -155,6 +162,28 @@ class BenchResult:
     csv_path: Path | None = None
 
 
+def _check_time_limit(path: Path, time_limit_s: float, resuming: bool) -> None:
+    """Record the time limit of ``runs.csv`` in ``path`` (JSON); when resuming, refuse a
+    different one (a table mixing limits would mislead)."""
+    if resuming and path.exists():
+        recorded = json.loads(path.read_text()).get("time_limit_s")
+        if recorded is not None and abs(recorded - time_limit_s) > 1e-9:
+            raise ValueError(f"cannot resume {path.parent}: its runs used a {recorded} s limit, not {time_limit_s} s")
+    path.write_text(json.dumps({"time_limit_s": time_limit_s}) + "\n")
+
+
+def read_runs(path: Path) -> list[RunRecord]:
+    """The runs of a ``runs.csv`` written by ``run_benchmark``. Raises ValueError naming the
+    file when its columns are not ``CSV_COLUMNS``."""
+    types = {f.name: f.type for f in dataclasses.fields(RunRecord)}
+    cast = {"int": int, "float": float, "str": str}
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
+            raise ValueError(f"{path}: columns {reader.fieldnames} are not a benchmark's ({', '.join(CSV_COLUMNS)})")
+        return [RunRecord(**{k: cast[types[k]](v) for k, v in row.items()}) for row in reader]
+
+
 def _record(scenario: str, index: int, row: PlannerRow, seed: int, result, wall_s: float) -> RunRecord:
     """A CSV row from a ``PlanResult``."""
     trees = tuple(result.tree_sizes) + (0, 0)
@@ -183,21 +212,36 @@ def run_benchmark(config: BenchConfig) -> BenchResult:
     sets = {name: load_problem_set(name) for name in config.scenarios}
     counts = {name: min(config.problems, len(ps)) for name, ps in sets.items()}
     total = sum(counts.values()) * len(rows) * config.seeds
-    with open(result.csv_path, "w", newline="") as f, tqdm(total=total, unit="run", disable=not config.progress) as bar:
+    resuming = config.resume and result.csv_path.exists()
+    _check_time_limit(out / "bench_config.json", config.time_limit_s, resuming)
+    done: set[tuple[str, int, str, int]] = set()
+    if resuming:
+        result.records = read_runs(result.csv_path)
+        done = {(r.scenario, r.problem, r.planner, r.seed) for r in result.records}
+    todo = sum(1 for name in config.scenarios for index in range(counts[name]) for row in rows
+               for seed in range(config.seeds) if (name, index, row.label, seed) not in done)
+    with open(result.csv_path, "a" if resuming else "w", newline="") as f, \
+            tqdm(total=total, initial=total - todo, unit="run", disable=not config.progress) as bar:
         writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
-        writer.writeheader()
+        if not resuming:
+            writer.writeheader()
         for name in config.scenarios:
             scenario = load_scenario(name)
             for index in range(counts[name]):
+                if all((name, index, row.label, seed) in done for row in rows for seed in range(config.seeds)):
+                    continue
                 problem = load_problem(scenario, index, sets[name])
                 for row in rows:
+                    seeds = [s for s in range(config.seeds) if (name, index, row.label, s) not in done]
+                    if not seeds:
+                        continue
                     bar.set_description(f"{name} #{index} {row.label}")
                     try:
                         planner = planner_for_problem(row.planner, scenario, problem, config.models_root,
                                                       **dict(row.options))
                     except (ValueError, FileNotFoundError) as exc:
                         planner, why = None, f"{type(exc).__name__}: {exc}"
-                    for seed in range(config.seeds):
+                    for seed in seeds:
                         t0 = time.perf_counter()
                         if planner is None:
                             rec = RunRecord(name, index, row.label, seed, "unavailable", message=why[:300])

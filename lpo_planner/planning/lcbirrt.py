@@ -18,6 +18,8 @@ exactly checked configuration once the lazy check has seen it.
                     x_last <- GetLastValid(...); LatentJump(T, T_other, q_last); continue
                 return path(T_a, T_b)
         with probability p_q: ConstrainedExtendQ(T_a, RandomConfigQ())
+        if one tree is stuck (under 1 / stuck_ratio of the other's size; our addition):
+            with probability p_q_stuck: ConstrainedExtendQ(T_small, RandomConfigQ())
         Swap(T_a, T_b)
 
 CheckPathValid decodes, projects and checks each unchecked waypoint exactly (Coal), then each
@@ -66,6 +68,13 @@ class LCBiRRTOptions(PlannerOptions):
         sample_batch: prior samples per validity-filtering batch (reference 1024).
         validity_threshold: the validity network's "valid" probability (0.5).
         interpolate_step_rad: spacing of InterpolateQ's interpolants, radians.
+        stuck_ratio, p_q_stuck: our addition. When one tree has fewer than 1 / stuck_ratio of
+            the other's live nodes, it also takes a ConstrainedExtendQ with probability
+            p_q_stuck per iteration (0 disables). A start boxed in under the shelf otherwise
+            stays at a few nodes while the other tree grows to thousands. Measured (5 s limit,
+            seed 0, LCBiRRT-LPO interval 5, 2-core CPU): problems 0-39 of panda_orientation
+            34 -> 37 solved, mean over the 33 both solve 0.52 -> 0.44 s; problems 0-29 of
+            panda_dual 28 -> 29, 0.92 -> 0.73 s (ratio 3: 36 / 40 and 0.51 s).
     """
 
     interval: int = 0
@@ -78,9 +87,13 @@ class LCBiRRTOptions(PlannerOptions):
     sample_batch: int = 1024
     validity_threshold: float = 0.5
     interpolate_step_rad: float = 0.25
+    stuck_ratio: float = 10.0
+    p_q_stuck: float = 1.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.stuck_ratio < 0 or not 0 <= self.p_q_stuck <= 1:
+            raise ValueError(f"stuck_ratio must be >= 0 and p_q_stuck in [0, 1], got {self.stuck_ratio}, {self.p_q_stuck}")
         if self.interval < 0:
             raise ValueError(f"interval must be >= 0 (0: no LPO), got {self.interval}")
         if not self.gamma > 0 or self.n_max < 1:
@@ -403,6 +416,18 @@ class LCBiRRT(Planner):
                 return Extend.REACHED, i
         return status, i
 
+    def _stuck_tree(self, t_a: LatentTree, t_b: LatentTree) -> LatentTree | None:
+        """The tree with fewer than 1 / stuck_ratio of the other's live nodes, if any (None when
+        stuck_ratio is 0 or the trees are balanced)."""
+        ratio = self.options.stuck_ratio
+        small, large = (t_a, t_b) if t_a.size <= t_b.size else (t_b, t_a)
+        return small if ratio > 0 and small.size * ratio < large.size else None
+
+    def _random_extend_q(self, tree: LatentTree, rng: np.random.Generator, ctx: SearchContext) -> None:
+        """ConstrainedExtendQ(tree, RandomConfigQ()): towards a projected random configuration."""
+        q_rand = self.robot.random_configurations(rng, 1)[0]
+        self._extend_q(tree, tree.nearest_checked_q(q_rand), ctx.project(q_rand)[0], ctx)
+
     # --------------------------------------------------------------------- path checking
     def _interpolate_q(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> list[np.ndarray] | None:
         """InterpolateQ: projected linear interpolants between a and b (b excluded)."""
@@ -536,8 +561,10 @@ class LCBiRRT(Planner):
                         return outcome(path if a_is_start else path[::-1],
                                        f"trees connected after {ctx.stats.iterations} iterations")
             if rng.random() < o.p_q:  # ConstrainedExtendQ towards a random configuration
-                q_rand = self.robot.random_configurations(rng, 1)[0]
-                self._extend_q(t_a, t_a.nearest_checked_q(q_rand), ctx.project(q_rand)[0], ctx)
+                self._random_extend_q(t_a, rng, ctx)
+            stuck = self._stuck_tree(t_a, t_b)
+            if stuck is not None and rng.random() < o.p_q_stuck:  # a boxed-in tree grows in q space
+                self._random_extend_q(stuck, rng, ctx)
             t_a, t_b, a_is_start = t_b, t_a, not a_is_start
         return outcome(None, "time limit")
 
