@@ -37,7 +37,7 @@ from .networks.bundle import ScenarioModels, load_models
 from .planning import PLANNERS, PlanResult, PlanStatus, make_planner
 from .planning.base import Planner
 from .planning.factory import DEFAULT_MODELS_ROOT, LEARNED_PLANNERS
-from .planning.lcbirrt import encode_scene
+from .planning.latent_models import encode_scene
 from .robot import configuration_from_names
 from .scenarios import SCENARIO_NAMES, Scenario, load_scenario
 from .world_map import MapSnapshot

@@ -147,7 +147,7 @@ def test_tiny_distance_training_lowers_the_error(single):
 def test_numpy_validity_head_matches_torch(dual, decoded):
     """The planner's numpy copy of the validity head (and of the decoder it may take) computes
     the same logits as the torch network."""
-    from lpo_planner.planning.lcbirrt import _NumpyHead
+    from lpo_planner.planning.latent_models import NumpyHead
 
     cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
     net = build_network("validity", dual, hidden=(16, 16), decoded_input=dual.robot.nq if decoded else 0).eval()
@@ -157,8 +157,33 @@ def test_numpy_validity_head_matches_torch(dual, decoded):
     z = torch.randn(9, 8)
     with torch.no_grad():
         want = net.head_forward(feats, z, c.expand(9, -1)).double().numpy()
-    got = _NumpyHead(net, feats, c, cvae).logit(z.double().numpy())
+    got = NumpyHead(net, feats, c, cvae).logit(z.double().numpy())
     assert np.allclose(got, want, atol=1e-4)
+
+
+@pytest.mark.parametrize("decoded", [False, True])
+def test_numpy_distance_gradient_encoder_and_decoder_match_torch(dual, decoded):
+    """The planner's hand-written backward pass gives torch's d_min and grad_z P (through the
+    decoder too, for a head that takes D(z, c)); its numpy decoder gives torch's D(z, c)."""
+    from lpo_planner.planning.latent_models import NumpyDecoder, NumpyDistanceGradient, NumpyEncoder
+
+    cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
+    net = build_network("distance", dual, hidden=(24, 16, 16), decoded_input=dual.robot.nq if decoded else 0).eval()
+    net.attach_cvae(cvae)
+    c = torch.tensor([[0.45, 0.03, 1.1]])
+    feats = net.encode(torch.rand(1, 32, 32, 32))[0].detach()
+    z = torch.randn(7, 8)
+    d_want, g_want = net.gradient(feats, z, c.expand(7, -1))
+    d_got, g_got = NumpyDistanceGradient(net, feats, c, cvae)(z.double().numpy())
+    assert np.allclose(d_got, d_want.double().numpy(), atol=1e-4)
+    assert g_want.abs().max().item() > 1e-3  # a real gradient, not zeros
+    assert np.allclose(g_got, g_want.double().numpy(), atol=1e-4)
+    with torch.no_grad():
+        q_want = cvae.decode(z, c.expand(7, -1)).double().numpy()
+    assert np.allclose(NumpyDecoder(cvae, c).radians(z.double().numpy()), q_want, atol=1e-4)
+    with torch.no_grad():
+        z_want = cvae.encode(torch.as_tensor(q_want, dtype=torch.float32), c.expand(7, -1))[0].double().numpy()
+    assert np.allclose(NumpyEncoder(cvae, c).mean(q_want), z_want, atol=1e-4)
 
 
 def test_cached_validity_labels_share_one_array(tmp_path, single):

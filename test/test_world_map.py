@@ -105,7 +105,7 @@ def test_snapshot_encoding_matches_the_planners_own(service, orientation):
     """Features encoded once per map equal those a planner encodes itself."""
     import torch
 
-    from lpo_planner.planning.lcbirrt import encode_scene
+    from lpo_planner.planning.latent_models import encode_scene
 
     p = load_problem(orientation, 3)
     snap = service.encode_snapshot(build_snapshot(p.scene.occupancy, orientation.grid, [orientation]))

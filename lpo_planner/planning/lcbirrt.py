@@ -48,6 +48,7 @@ from ..scenarios import Scenario
 from ..sdf import SignedDistanceField
 from .base import Planner, PlannerOptions, SearchContext, SearchOutcome, register_planner
 from .cbirrt2 import CONFIGURATION_STEP_RAD, Extend
+from .latent_models import LatentModels
 
 
 @dataclass
@@ -185,115 +186,6 @@ class LatentTree:
         return int(self.alive[: self.n].sum())
 
 
-def _leaky_mlp(h: np.ndarray, weights: list, biases: list, slope: float, first_extra: np.ndarray | None = None
-               ) -> np.ndarray:
-    """h (n, in) through float32 layers ``h @ w + b`` with LeakyReLU (slope < 1) between them;
-    ``first_extra`` (n, width) is added to the first layer's output (an input folded elsewhere)."""
-    for k, (w, b) in enumerate(zip(weights, biases)):
-        h = h @ w + b
-        if k == 0 and first_extra is not None:
-            h = h + first_extra
-        if k < len(weights) - 1:
-            h = np.maximum(h, slope * h)
-    return h
-
-
-class _NumpyDecoder:
-    """The CVAE decoder for one condition as numpy matrices: z (n, dz) -> the decoder's scaled
-    output (n, nq), i.e. q_norm(D(z, c)). The condition is folded into every layer's bias."""
-
-    def __init__(self, cvae, c: torch.Tensor) -> None:
-        mlp = cvae.decoder
-        cn = cvae.condition(c[0]).detach().double().numpy()
-        self.slope = float(getattr(mlp.act, "negative_slope", 0.0))
-        layers = [*mlp.layers, mlp.out]
-        self.w, self.b = [], []
-        for layer in layers:
-            w = layer.weight.detach().double().numpy()
-            k = w.shape[1] - len(cn)
-            self.w.append(np.ascontiguousarray(w[:, :k].T, dtype=np.float32))
-            self.b.append((layer.bias.detach().double().numpy() + w[:, k:] @ cn).astype(np.float32))
-
-    def __call__(self, z: np.ndarray) -> np.ndarray:
-        return _leaky_mlp(np.asarray(z, dtype=np.float32), self.w, self.b, self.slope)
-
-
-class _NumpyHead:
-    """The validity head as numpy matrices, for one-sample queries (a torch call costs ~0.5 ms
-    of overhead for a 4-layer MLP; this costs ~20 us). The constant part of the input, the scaled
-    condition and the grid features, is folded into the first layer's bias; a head that also
-    takes the decoded configuration gets it from a numpy copy of the decoder."""
-
-    def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None) -> None:
-        layers = [m for m in net.head if isinstance(m, torch.nn.Linear)]
-        acts = [m for m in net.head if not isinstance(m, torch.nn.Linear)]
-        self.slope = float(getattr(acts[0], "negative_slope", 0.0)) if acts else 0.0
-        dz = net.latent_dim
-        cn = net.c_norm(c[0]) if net.c_norm is not None else c[0]
-        const = torch.cat([cn, features]).detach().double().numpy()
-        w0 = layers[0].weight.detach().double().numpy()
-        k = dz + len(const)
-        self.decoder = _NumpyDecoder(cvae, c) if net.decoded_input else None
-        f32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731 (float32: ~2x faster)
-        self.w_q = f32(w0[:, k:].T) if net.decoded_input else None
-        self.w = [f32(w0[:, :dz].T)] + [f32(l.weight.detach().double().numpy().T) for l in layers[1:]]
-        self.b = [f32(layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const)] + [
-            f32(l.bias.detach().double().numpy()) for l in layers[1:]]
-
-    def logit(self, z: np.ndarray) -> np.ndarray:
-        """z (n, dz) -> logits (n,), float64."""
-        h = np.asarray(z, dtype=np.float32)
-        extra = self.decoder(h) @ self.w_q if self.decoder is not None else None
-        return _leaky_mlp(h, self.w, self.b, self.slope, extra)[:, 0].astype(np.float64)
-
-
-def encode_scene(models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField
-                 ) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """The scene's grid features: the voxel encoder's z_V of ``occupancy`` (32^3) and the SDF
-    encoder's z_S of ``sdf`` (None without a distance network). Computed once per scene."""
-    with torch.no_grad():
-        v = models.validity.encode(torch.as_tensor(np.array(occupancy[None], dtype=np.float32)))[0]
-        d = (models.distance.encode(torch.as_tensor(np.array(sdf.values_m[None]), dtype=torch.float32))[0]
-             if models.distance is not None else None)
-    return v, d
-
-
-class LatentModels:
-    """The networks bound to one scene and condition: encode, decode, validity, distance gradient."""
-
-    def __init__(self, models: ScenarioModels, occupancy: np.ndarray, sdf: SignedDistanceField, condition: np.ndarray,
-                 features: tuple[torch.Tensor, torch.Tensor | None] | None = None):
-        self.cvae, self.validity, self.distance = models.cvae, models.validity, models.distance
-        self.c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
-        with torch.no_grad():
-            self.v_feat, self.d_feat = features if features is not None else encode_scene(models, occupancy, sdf)
-            self._head = _NumpyHead(self.validity, self.v_feat, self.c, self.cvae)
-
-    def _c(self, n: int) -> torch.Tensor:
-        return self.c.expand(n, -1)
-
-    def encode(self, q: np.ndarray) -> np.ndarray:
-        """Encoder means, (n, nq) -> (n, dz)."""
-        with torch.no_grad():
-            mu, _ = self.cvae.encode(torch.as_tensor(np.atleast_2d(q), dtype=torch.float32), self._c(len(np.atleast_2d(q))))
-        return mu.double().numpy()
-
-    def decode(self, z: np.ndarray) -> np.ndarray:
-        """(n, dz) -> (n, nq), radians, not projected."""
-        z = np.atleast_2d(z)
-        with torch.no_grad():
-            return self.cvae.decode(torch.as_tensor(z, dtype=torch.float32), self._c(len(z))).double().numpy()
-
-    def valid_probability(self, z: np.ndarray) -> np.ndarray:
-        """V(z_V, c, z) for z (n, dz) -> (n,) probabilities (numpy head)."""
-        return 1.0 / (1.0 + np.exp(-self._head.logit(np.atleast_2d(z))))
-
-    def distance_gradient(self, z: np.ndarray) -> np.ndarray:
-        """grad_z P(z_S, c, z), (dz,) (paper eq. 2)."""
-        _, g = self.distance.gradient(self.d_feat, torch.as_tensor(z[None], dtype=torch.float32), self._c(1))
-        return g[0].double().numpy()
-
-
 def _join(head: np.ndarray, tail: np.ndarray) -> np.ndarray:
     """Concatenate two waypoint lists, dropping the tail's first point if it repeats the head's last."""
     if np.allclose(head[-1], tail[0], atol=1e-9):
@@ -310,7 +202,7 @@ class LCBiRRT(Planner):
         models: the scenario's trained networks (CVAE, validity; distance for LPO).
         occupancy: the scene's occupancy grid (default: voxelised fixed + ``boxes``).
         sdf: its signed distance field (default: computed from ``occupancy``).
-        grid_features: ``encode_scene(models, occupancy, sdf)`` computed ahead (e.g. once per
+        grid_features: ``latent_models.encode_scene(models, occupancy, sdf)`` computed ahead (e.g. once per
             received map); default: encoded at the first ``prepare``.
     """
 
