@@ -19,12 +19,12 @@ demo: setup
 
 # Regenerate every scenario's data set (into data/, not committed) and train its models into
 # models/<scenario>/ from scratch, with the sizes and schedules of the shipped models (their
-# model cards record them). Long: about three hours on 2 cores (README, Shipped models).
+# model cards record them). Long: about three and a half hours on 2 cores (README, Shipped models).
 SCENARIOS := panda_orientation panda_dual panda_dual_orientation
-GEN_panda_orientation :=
+GEN_panda_orientation := --scenes 2000
 GEN_panda_dual := --size 50000
 GEN_panda_dual_orientation := --size 50000
-TRAIN_panda_orientation := --paper-heads
+TRAIN_panda_orientation := --validity-steps 6000 --distance-steps 16000
 TRAIN_panda_dual := --cvae-steps 40000
 TRAIN_panda_dual_orientation := --cvae-steps 40000
 models: setup

@@ -77,10 +77,13 @@ def test_move_node_z_moves_a_colliding_waypoint_out_of_collision(setup):
 
 
 def test_lpo_repairs_a_path_that_plain_lcbirrt_replans(setup):
+    """A fixed case for the shipped models: problem 26, six latent waypoints on the straight
+    line from E(start) to E(goal). New models need a new case: try problems and chain lengths
+    until the plain check fails and the LPO check succeeds."""
     scenario, _ = setup
-    problem, planner = _planner(setup, 0)
+    problem, planner = _planner(setup, 26)
     planner.prepare(problem.condition)
-    tree, end = _straight_latent_chain(planner, problem, 4)
+    tree, end = _straight_latent_chain(planner, problem, 6)
     plain_tree = copy.deepcopy(tree)
     plain = _context(planner, problem)
     assert planner._check_path(plain_tree, end, False, plain) is not None  # plain check deletes a branch
