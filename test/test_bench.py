@@ -12,7 +12,7 @@ import pytest
 from path_checks import independent_check
 
 from lpo_planner.bench.planners import CSV_COLUMNS, DEFAULT_ROWS, BenchConfig, RunRecord, read_runs, run_benchmark, select_rows
-from lpo_planner.bench.report import markdown_table, summarize
+from lpo_planner.bench.report import common_ratio, markdown_table, ratio_table, summarize
 from lpo_planner.cli import main
 from lpo_planner.planning import PLANNERS, PlanStatus, make_planner
 from lpo_planner.problems import load_problem
@@ -47,7 +47,9 @@ def test_tiny_bench_writes_csv_table_and_plot(tmp_path):
 
     table = (out / "panda_orientation.md").read_text()
     assert "machine:" in table and "commit:" in table
-    lines = [line for line in table.splitlines() if line.startswith("|")]
+    main_table, ratios = table.split("Ratios of mean planning times")
+    assert "| planner | / cbirrt2 | / ompl_rrtconnect |" in ratios
+    lines = [line for line in main_table.splitlines() if line.startswith("|")]
     assert lines[0].startswith("| planner | runs | success | mean +- std (s) | median (s)")
     assert len(lines) == 4 and lines[2].startswith("| cbirrt2 | 2 |") and lines[3].startswith("| ompl_rrtconnect | 2 |")
     assert all(line.count("|") == lines[0].count("|") for line in lines)
@@ -81,6 +83,11 @@ def test_rows_and_summary_statistics():
     assert math.isnan(plain.replans_avoided)
     table = markdown_table([plain, lpo])
     assert "| lcbirrt_lpo_i5 | 2 | 50% | 2.000 +- 0.000 |" in table and "| 60% | 2.0 |" in table
+    # ratios only over the runs both solved: problem 0 (2.0 s against 1.0 s)
+    assert common_ratio(records, "lcbirrt_lpo_i5", "lcbirrt") == (pytest.approx(2.0), 1)
+    assert common_ratio(records, "lcbirrt_lpo_i5", "ompl_rrtconnect")[1] == 0
+    ratios = ratio_table(records)
+    assert ratios.splitlines()[0] == "| planner | / lcbirrt |" and "| lcbirrt_lpo_i5 | 2.00 (1) |" in ratios
 
 
 def test_ompl_peer_solves_an_easy_problem_and_the_path_verifies():

@@ -81,6 +81,40 @@ def summarize(records: Sequence[RunRecord]) -> dict[str, list[RowSummary]]:
     return out
 
 
+RATIO_REFERENCES = ("cbirrt2", "lcbirrt", "ompl_rrtconnect")
+"""Rows every other row is compared with in the ratio table (when present)."""
+
+
+def common_ratio(records: Sequence[RunRecord], label: str, reference: str) -> tuple[float, int]:
+    """Mean planning time of ``label`` over that of ``reference`` on the (problem, seed) runs
+    both solved, and how many those are; (NaN, 0) without any."""
+    def solved(name: str) -> dict[tuple[int, int], float]:
+        return {(r.problem, r.seed): r.planning_time_s for r in records if r.planner == name and r.success}
+
+    mine, ref = solved(label), solved(reference)
+    both = sorted(mine.keys() & ref.keys())
+    if not both:
+        return float("nan"), 0
+    return float(np.mean([mine[k] for k in both]) / np.mean([ref[k] for k in both])), len(both)
+
+
+def ratio_table(records: Sequence[RunRecord]) -> str:
+    """One scenario's ratios of mean planning times on common successes (same run): every row
+    against each present reference row (``RATIO_REFERENCES``); cells "ratio (runs)"."""
+    labels = list(dict.fromkeys(r.planner for r in records))
+    refs = [ref for ref in RATIO_REFERENCES if ref in labels]
+    if not refs:
+        return ""
+    lines = ["| planner | " + " | ".join(f"/ {ref}" for ref in refs) + " |", "|" + "---|" * (len(refs) + 1)]
+    for label in labels:
+        cells = []
+        for ref in refs:
+            ratio, n = common_ratio(records, label, ref) if label != ref else (float("nan"), 0)
+            cells.append(f"{ratio:.2f} ({n})" if n else "")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def git_commit(repo: Path | None = None) -> str:
     """The short commit of the repository holding this package, ``-dirty`` when tracked files
     differ from it; ``unknown`` outside git."""
@@ -160,7 +194,9 @@ def write_reports(result: BenchResult, machine: str, commit: str | None = None) 
             f"- problems: {cfg.problems} (committed set, from index 0), seeds per problem: {cfg.seeds}, "
             f"time limit: {cfg.time_limit_s:g} s\n"
             "- times: planning = search + check + shortcut/timing, over successful runs; "
-            "replans, moved waypoints: mean per run\n\n" + markdown_table(rows))
+            "replans, moved waypoints: mean per run\n\n" + markdown_table(rows)
+            + "\nRatios of mean planning times on the runs both rows solved (runs in brackets):\n\n"
+            + ratio_table([r for r in result.records if r.scenario == scenario]))
         png = out / f"{scenario}_time_split.png"
         plot_time_split(scenario, rows, png)
         written += [md, png]
