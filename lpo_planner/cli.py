@@ -183,6 +183,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg.cvae.hidden = tuple(args.cvae_hidden)
     if args.cvae_beta is not None:
         cfg.cvae.beta_max = args.cvae_beta
+    if args.cvae_manifold_weight is not None:
+        cfg.cvae.manifold_weight = args.cvae_manifold_weight
     if args.encoder is not None:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.paper_heads:
@@ -332,6 +334,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--distance-steps", type=int, help="distance network steps (default 4000)")
     p.add_argument("--cvae-hidden", type=int, nargs="+", help="CVAE hidden layer sizes (default 512 512)")
     p.add_argument("--cvae-beta", type=float, help="KL weight before the z_dim/x_dim scaling (default 0.1, the reference's)")
+    p.add_argument("--cvae-manifold-weight", type=float,
+                   help="weight of the decodes' constraint residual in the CVAE loss (default 0: the paper's loss)")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
     p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
     p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")

@@ -128,6 +128,35 @@ def test_tiny_cvae_training_lowers_the_loss(single):
     assert last < first
 
 
+def test_manifold_residual_is_zero_on_the_manifold_and_trains_decodes_towards_it(dual):
+    """The torch residual vanishes on committed starts and goals, grows off them, and a tiny
+    CVAE trained with it decodes prior samples closer to the closed-chain manifold."""
+    from lpo_planner.problems import load_problem_set
+    from lpo_planner.training.manifold_loss import ManifoldResidual
+
+    problems = load_problem_set(dual.name)
+    q = np.concatenate([problems.starts, problems.goals])
+    c = np.concatenate([problems.conditions, problems.conditions])
+    residual = ManifoldResidual(dual)
+    qt, ct = torch.as_tensor(q, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32)
+    assert residual(qt, ct).max().item() < 1e-5
+    off = (qt + 0.1).requires_grad_(True)
+    r_off = residual(off, ct)
+    assert r_off.min().item() > 1e-3
+    r_off.sum().backward()
+    assert torch.isfinite(off.grad).all() and off.grad.abs().max().item() > 0
+
+    medians = []
+    for weight in (0.0, 1.0):
+        cfg = CVAEConfig(hidden=(64, 64), steps=300, batch=64, warmup_steps=100, val_every=100, patience=100,
+                         manifold_weight=weight)
+        net = train_cvae(dual, q, c, cfg, torch.device("cpu"), progress=False).net
+        with torch.no_grad():
+            z = torch.randn(len(q), dual.latent_dim, generator=torch.Generator().manual_seed(1))
+            medians.append(residual(net.decode(z, ct), ct).median().item())
+    assert medians[1] < 0.5 * medians[0], medians
+
+
 def test_tiny_distance_training_lowers_the_error(single):
     # a synthetic, learnable target: d = first latent coordinate scaled by the grid's mean
     gen = torch.Generator().manual_seed(0)

@@ -2,7 +2,9 @@
 
 Loss = reconstruction + beta KL; beta = beta_max * z_dim / x_dim, linearly warmed up over the
 first ``warmup_steps``; AdamW, lr 1e-3, batch 256. Validation: loss on a held-out 10 % split,
-early stopping on it.
+early stopping on it. With ``manifold_weight`` w > 0 the loss also has
+w * (mean r(D(z_post, c), c) + mean r(D(z_prior, c), c)), r the squared constraint residual of
+``manifold_loss.ManifoldResidual`` (in validation too).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from ..networks.bundle import build_network
 from ..networks.cvae import CVAE
 from ..scenarios import Scenario
 from .common import EarlyStopping, seed_all
+from .manifold_loss import ManifoldResidual
 
 
 @dataclass
@@ -34,6 +37,9 @@ class CVAEConfig:
     val_every: int = 1000
     patience: int = 6
     seed: int = 0
+    manifold_weight: float = 0.0
+    """Weight of the decoded configurations' constraint residual in the loss (our addition,
+    ``manifold_loss.py``; 0: the paper's loss). Applied to posterior and prior decodes."""
 
 
 @dataclass
@@ -43,6 +49,19 @@ class CVAETrainResult:
     best_val_loss: float
     train_time_s: float
     history: list
+
+
+def _manifold_term(net: CVAE, residual: ManifoldResidual, q: torch.Tensor, c: torch.Tensor,
+                   generator: torch.Generator | None = None) -> torch.Tensor:
+    """mean r(D(z_post, c), c) + mean r(D(z_prior, c), c) for a batch (z_post reparameterised)."""
+    if generator is not None:
+        generator.manual_seed(0)  # the same validation draws every time
+    mu, logvar = net.encode(q, c)
+    eps = torch.randn(mu.shape, generator=generator, device=mu.device)
+    z_prior = torch.randn(mu.shape, generator=generator, device=mu.device)
+    q_post = net.decode(mu + eps * torch.exp(0.5 * logvar), c)
+    q_prior = net.decode(z_prior, c)
+    return residual(q_post.cpu(), c.cpu()).mean() + residual(q_prior.cpu(), c.cpu()).mean()
 
 
 def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig, device: torch.device,
@@ -59,6 +78,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr)
     beta_full = cfg.beta_max * scenario.latent_dim / scenario.robot.nq
     stopper = EarlyStopping(cfg.patience)
+    residual = ManifoldResidual(scenario) if cfg.manifold_weight > 0 else None
+    val_gen = torch.Generator(device=device)
     t0 = time.perf_counter()
     bar = tqdm(range(1, cfg.steps + 1), desc=f"cvae {scenario.name}", disable=not progress, unit="step")
     step = 0
@@ -66,6 +87,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
         idx = torch.as_tensor(rng.choice(train, cfg.batch), device=device)
         beta = beta_full * min(1.0, step / max(1, cfg.warmup_steps))
         loss, recon, kl = net.loss(qt[idx], ct[idx], beta)
+        if residual is not None:
+            loss = loss + cfg.manifold_weight * _manifold_term(net, residual, qt[idx], ct[idx])
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -73,6 +96,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
             net.eval()
             with torch.no_grad():
                 vloss, vrec, vkl = net.loss(qt[val], ct[val], beta_full)
+                if residual is not None:
+                    vloss = vloss + cfg.manifold_weight * _manifold_term(net, residual, qt[val], ct[val], val_gen)
             net.train()
             bar.set_postfix(val=f"{vloss.item():.4f}", rec=f"{vrec.item():.4f}", kl=f"{vkl.item():.2f}")
             # compare only once beta is at its final value (earlier losses are not comparable)
