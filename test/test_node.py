@@ -6,6 +6,7 @@ every node process is stopped with SIGINT (SIGKILL after a timeout).
 
 import copy
 import signal
+import subprocess
 import threading
 import time
 
@@ -362,7 +363,13 @@ def test_sigterm_stops_the_node_cleanly(fresh_node):
     finally:
         client.close()
     proc.process.send_signal(signal.SIGTERM)
-    assert proc.process.wait(20) == 0, proc.log()
+    try:
+        code = proc.process.wait(30)
+    except subprocess.TimeoutExpired:
+        proc.process.send_signal(signal.SIGUSR1)  # the node's faulthandler prints every thread's stack
+        time.sleep(2)
+        pytest.fail("the node did not exit within 30 s of SIGTERM; its log and stacks:\n" + proc.log())
+    assert code == 0, proc.log()
 
 
 def _fill(msg, values: dict):

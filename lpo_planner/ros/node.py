@@ -22,6 +22,8 @@ cleanly.
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 import threading
 import time
@@ -266,6 +268,8 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``lpo_planner_node``: run until SIGINT / SIGTERM; exit 2 when it cannot start."""
+    # kill -USR1 <pid> prints every thread's stack to stderr (for a node that seems stuck)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     node = None
     try:
@@ -281,7 +285,7 @@ def main(args: list[str] | None = None) -> int:
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
-            executor.shutdown()
+            executor.shutdown(timeout_sec=5.0)  # bounded: a callback still running does not hold the exit
         return 0
     finally:
         if node is not None:
