@@ -61,9 +61,13 @@ def _slope(activation) -> float:
 
 
 class _NumpyConditionedMLP:
-    """A ``ConditionedMLP`` for one condition: the scaled condition folded into every layer's bias."""
+    """One of the CVAE's ``ConditionedMLP``s for one condition: the scaled condition folded into
+    every layer's bias; ``centre`` and ``half_range`` are the CVAE's joint scaling (q_norm)."""
 
-    def __init__(self, mlp, c_scaled: np.ndarray) -> None:
+    def __init__(self, mlp, cvae, c: torch.Tensor) -> None:
+        c_scaled = cvae.condition(c[0]).detach().double().numpy()
+        self.centre = cvae.q_norm.centre.detach().double().numpy()
+        self.half_range = cvae.q_norm.half_range.detach().double().numpy()
         self.slope = _slope(mlp.act)
         self.w, self.b = [], []
         for layer in [*mlp.layers, mlp.out]:
@@ -81,9 +85,7 @@ class NumpyDecoder(_NumpyConditionedMLP):
     output; ``radians`` maps it back to joint values."""
 
     def __init__(self, cvae, c: torch.Tensor) -> None:
-        super().__init__(cvae.decoder, cvae.condition(c[0]).detach().double().numpy())
-        self.centre = cvae.q_norm.centre.detach().double().numpy()
-        self.half_range = cvae.q_norm.half_range.detach().double().numpy()
+        super().__init__(cvae.decoder, cvae, c)
 
     def radians(self, z: np.ndarray) -> np.ndarray:
         """D(z, c) in radians (n, nq), float64, not projected."""
@@ -94,9 +96,7 @@ class NumpyEncoder(_NumpyConditionedMLP):
     """The CVAE encoder's mean for one condition: q (n, nq) radians -> z (n, dz), float64."""
 
     def __init__(self, cvae, c: torch.Tensor) -> None:
-        super().__init__(cvae.encoder, cvae.condition(c[0]).detach().double().numpy())
-        self.centre = cvae.q_norm.centre.detach().double().numpy()
-        self.half_range = cvae.q_norm.half_range.detach().double().numpy()
+        super().__init__(cvae.encoder, cvae, c)
         self.latent_dim = cvae.latent_dim
 
     def mean(self, q: np.ndarray) -> np.ndarray:
