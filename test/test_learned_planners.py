@@ -110,18 +110,23 @@ def test_a_boxed_in_tree_grows_by_checked_configuration_steps(setup):
     assert planner._stuck_tree(t_start, t_goal) is t_start and planner._stuck_tree(t_goal, t_start) is t_start
     assert planner.options.stuck_ratio > 0
     balanced = LatentTree(z_goal, problem.goal)
-    for _ in range(5):
+    for _ in range(2):
         balanced.add(z_goal, 0)
-    assert planner._stuck_tree(t_start, balanced) is None  # 1 node against 6: under the ratio 10
+    assert planner.options.stuck_ratio == 3
+    assert planner._stuck_tree(t_start, balanced) is None  # 1 node against 3: not under 1 / 3
     ctx = _context(planner, problem)
-    for _ in range(30):
-        planner._random_extend_q(t_start, ctx.rng, ctx)
-    assert t_start.size > 1
     fresh = scenario.collision_checker(problem.condition, list(problem.scene.boxes))
-    for i in range(1, t_start.n):
-        q = t_start.q[i]
-        assert fresh.is_valid(q) and np.linalg.norm(scenario.constraint.value(q, problem.condition)) <= 1e-4
-        assert t_start.edges[i] is not None  # its incoming edge was checked
+    step = planner.options.q_step_rad
+    for extend in (planner._random_extend_q, planner._local_extend_q):
+        tree = LatentTree(z_start, problem.start)
+        for _ in range(30):
+            extend(tree, ctx.rng, ctx)
+        assert tree.size > 1, extend.__name__
+        for i in range(1, tree.n):
+            q, q_parent = tree.q[i], tree.q[tree.parent[i]]
+            assert fresh.is_valid(q) and np.linalg.norm(scenario.constraint.value(q, problem.condition)) <= 1e-4
+            assert tree.edges[i] is not None  # its incoming edge was checked
+            assert np.linalg.norm(q - q_parent) <= 1.1 * step  # one ConstrainedExtendQ step (then projected)
     off = make_planner("lcbirrt_lpo", scenario, problem.scene.boxes, models=setup[1], stuck_ratio=0.0,
                        occupancy=problem.scene.occupancy, sdf=problem.scene.sdf)
     assert off._stuck_tree(t_start, t_goal) is None  # stuck_ratio 0: the paper's loop
@@ -173,3 +178,14 @@ def test_trees_meeting_at_a_root_are_bridged_by_a_checked_edge(name):
                                                                time_limit_s=30, seed=0)
     assert result.status is PlanStatus.SOLVED, result.message
     independent_check(scenario, problem, result.path)
+
+
+def test_lcbirrt_options_reject_out_of_range_values():
+    from lpo_planner.planning.lcbirrt import LCBiRRTOptions
+
+    for bad, match in ((dict(stuck_local_rad=-0.1), "stuck_local_rad"), (dict(p_stuck_local=1.5), "p_stuck_local"),
+                       (dict(stuck_ratio=-1.0), "stuck_ratio"), (dict(interval=-1), "interval"),
+                       (dict(gamma=0.0), "gamma"), (dict(latent_step=1.0), "latent_step")):
+        with pytest.raises(ValueError, match=match):
+            LCBiRRTOptions(**bad)
+    assert LCBiRRTOptions(stuck_local_rad=0.0).stuck_local_rad == 0.0  # 0: uniform targets only

@@ -19,7 +19,9 @@ exactly checked configuration once the lazy check has seen it.
                 return path(T_a, T_b)
         with probability p_q: ConstrainedExtendQ(T_a, RandomConfigQ())
         if one tree is stuck (under 1 / stuck_ratio of the other's size; our addition):
-            with probability p_q_stuck: ConstrainedExtendQ(T_small, RandomConfigQ())
+            with probability p_q_stuck: ConstrainedExtendQ(T_small, q_target), q_target either
+            RandomConfigQ() or, with probability p_stuck_local, a checked node of T_small
+            plus Gaussian noise of stuck_local_rad per joint
         Swap(T_a, T_b)
 
 CheckPathValid decodes, projects and checks each unchecked waypoint exactly (Coal), then each
@@ -76,6 +78,15 @@ class LCBiRRTOptions(PlannerOptions):
             seed 0, LCBiRRT-LPO interval 5, 2-core CPU): problems 0-39 of panda_orientation
             34 -> 37 solved, mean over the 33 both solve 0.52 -> 0.44 s; problems 0-29 of
             panda_dual 28 -> 29, 0.92 -> 0.73 s (ratio 3: 36 / 40 and 0.51 s).
+        stuck_local_rad, p_stuck_local: our addition. A stuck tree's ConstrainedExtendQ aims,
+            with probability p_stuck_local, at a uniformly drawn checked node of it plus
+            N(0, stuck_local_rad^2) radians per joint instead of a uniform configuration
+            (stuck_local_rad 0 disables). Measured with stuck_ratio 3 (all 100 committed
+            problems per scenario, one run each, 5 s limit, seed 0, LCBiRRT-LPO interval 5,
+            2-core CPU; before: stuck_ratio 10, no local targets): panda_orientation 90 -> 99
+            solved, panda_dual 95 -> 98, panda_dual_orientation 93 -> 94; problem 2 of
+            panda_orientation, seeds 0-5 at 10 s: 5.65, 3.83, >10, 0.41, >10, 1.48 s ->
+            0.84, 0.50, 0.34, 0.43, 0.36, 0.37 s (stuck_ratio 10).
     """
 
     interval: int = 0
@@ -88,13 +99,18 @@ class LCBiRRTOptions(PlannerOptions):
     sample_batch: int = 1024
     validity_threshold: float = 0.5
     interpolate_step_rad: float = 0.25
-    stuck_ratio: float = 10.0
+    stuck_ratio: float = 3.0
     p_q_stuck: float = 1.0
+    stuck_local_rad: float = 0.25
+    p_stuck_local: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.stuck_ratio < 0 or not 0 <= self.p_q_stuck <= 1:
             raise ValueError(f"stuck_ratio must be >= 0 and p_q_stuck in [0, 1], got {self.stuck_ratio}, {self.p_q_stuck}")
+        if not self.stuck_local_rad >= 0 or not 0 <= self.p_stuck_local <= 1:
+            raise ValueError(f"stuck_local_rad must be >= 0 and p_stuck_local in [0, 1], got "
+                             f"{self.stuck_local_rad}, {self.p_stuck_local}")
         if self.interval < 0:
             raise ValueError(f"interval must be >= 0 (0: no LPO), got {self.interval}")
         if not self.gamma > 0 or self.n_max < 1:
@@ -320,6 +336,21 @@ class LCBiRRT(Planner):
         q_rand = self.robot.random_configurations(rng, 1)[0]
         self._extend_q(tree, tree.nearest_checked_q(q_rand), ctx.project(q_rand)[0], ctx)
 
+    def _local_extend_q(self, tree: LatentTree, rng: np.random.Generator, ctx: SearchContext) -> None:
+        """ConstrainedExtendQ(tree, x + noise) from a uniformly drawn checked node x (our addition).
+
+        The target is x's configuration plus N(0, stuck_local_rad^2) per joint, clipped to the
+        limits and projected. Uniform targets pull a boxed-in tree towards its Voronoi frontier,
+        which faces the walls; a node drawn uniformly and a nearby target (expansive-space style)
+        also try the narrow openings next to the tree's interior nodes.
+        """
+        checked = np.flatnonzero(tree.alive[: tree.n] & ~np.isnan(tree.q[: tree.n, 0]))
+        i = int(rng.choice(checked))
+        q_t = tree.q[i] + rng.normal(0.0, self.options.stuck_local_rad, self.robot.nq)
+        q_t, ok = ctx.project(np.clip(q_t, self.robot.lower_rad, self.robot.upper_rad))
+        if ok:
+            self._extend_q(tree, i, q_t, ctx)
+
     # --------------------------------------------------------------------- path checking
     def _interpolate_q(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> list[np.ndarray] | None:
         """InterpolateQ: projected linear interpolants between a and b (b excluded)."""
@@ -456,7 +487,10 @@ class LCBiRRT(Planner):
                 self._random_extend_q(t_a, rng, ctx)
             stuck = self._stuck_tree(t_a, t_b)
             if stuck is not None and rng.random() < o.p_q_stuck:  # a boxed-in tree grows in q space
-                self._random_extend_q(stuck, rng, ctx)
+                if o.stuck_local_rad > 0 and rng.random() < o.p_stuck_local:
+                    self._local_extend_q(stuck, rng, ctx)
+                else:
+                    self._random_extend_q(stuck, rng, ctx)
             t_a, t_b, a_is_start = t_b, t_a, not a_is_start
         return outcome(None, "time limit")
 
