@@ -239,6 +239,38 @@ def test_time_parameterisation_limits_and_scaling():
         time_parameterize(line, np.zeros(7), amax)
 
 
+def test_time_parameterisation_passes_match_the_plain_u_bounds():
+    """The passes' precomputed bound lines give the profile of the plain per-waypoint bounds."""
+    from lpo_planner.planning import timing
+
+    def plain_profile(ds, tangent, curvature, x_max, amax):
+        m = len(ds)
+        xb = np.zeros(m + 1)
+        for i in range(m - 1, -1, -1):
+            lo, _ = timing._u_bounds(tangent[i + 1], curvature[i + 1], xb[i + 1], amax)
+            xb[i] = min(x_max[i], xb[i + 1] - 2.0 * ds[i] * min(lo, 0.0))
+        x = np.zeros(m + 1)
+        for i in range(m):
+            _, hi = timing._u_bounds(tangent[i], curvature[i], x[i], amax)
+            x[i + 1] = max(0.0, min(xb[i + 1], x[i] + 2.0 * ds[i] * max(hi, 0.0)))
+        return x
+
+    rng = np.random.default_rng(3)
+    for nq in (7, 14):
+        q = np.cumsum(rng.normal(0.0, 0.03, (120, nq)), axis=0)
+        q[:, 2] = 0.0  # a joint that never moves (no bound line)
+        steps = np.diff(q, axis=0)
+        ds = np.linalg.norm(steps, axis=1)
+        tangent = np.gradient(q, axis=0) / np.r_[ds, ds[-1]][:, None]
+        curvature = rng.normal(0.0, 2.0, q.shape)
+        x_max = rng.uniform(0.5, 5.0, len(q))
+        x_max[[0, -1]] = 0.0
+        amax = panda_acceleration_limits(nq)
+        fast = timing._profile(ds, tangent, curvature, x_max, amax)
+        assert np.allclose(fast, plain_profile(ds, tangent, curvature, x_max, amax), rtol=1e-12, atol=1e-12)
+        assert fast[0] == 0.0 and fast[-1] == 0.0 and np.all(fast <= x_max + 1e-12)
+
+
 def test_geodesic_waypoints_are_never_further_apart_than_verification_allows(scenarios):
     """Where a projection moves a step further than delta (rare at 0.05 rad, so delta is 0.3
     here), motion_valid checks projected midpoints too: what a search checked is exactly what

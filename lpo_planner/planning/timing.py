@@ -176,7 +176,8 @@ class TimedTrajectory:
 
 def _u_bounds(tangent: np.ndarray, curvature: np.ndarray, x: float, amax: np.ndarray) -> tuple[float, float]:
     """Interval of path accelerations u with |q' u + q'' x| <= a for every joint (may be empty
-    when lo > hi; the speed ceiling keeps u = 0 inside it)."""
+    when lo > hi; the speed ceiling keeps u = 0 inside it). The plain form of what
+    ``_u_bound_lines`` precomputes for the passes (the tests compare the two)."""
     b = curvature * x
     moving = np.abs(tangent) > 1e-12
     c = tangent[moving]
@@ -187,20 +188,40 @@ def _u_bounds(tangent: np.ndarray, curvature: np.ndarray, x: float, amax: np.nda
     return (float(lo.max()), float(hi.min())) if len(c) else (-np.inf, np.inf)
 
 
-def _profile(ds: np.ndarray, tangent: np.ndarray, curvature: np.ndarray, x_max: np.ndarray, amax: np.ndarray) -> np.ndarray:
+def _u_bound_lines(tangent: np.ndarray, curvature: np.ndarray, amax: np.ndarray) -> tuple[list, list]:
+    """``_u_bounds`` as lines in x, per waypoint: lo(x) = max_j (alpha_j + beta_j x) and
+    hi(x) = min_j (-alpha_j + beta_j x), alpha_j = -a_j / |q'_j|, beta_j = -q''_j / q'_j
+    (joints with q'_j = 0 left out). Python lists of (alpha, beta) pairs, one list per waypoint,
+    so the passes' scalar loop runs without numpy's per-call overhead."""
+    moving = np.abs(tangent) > 1e-12
+    safe = np.where(moving, tangent, 1.0)
+    alpha = np.where(moving, -amax / np.abs(safe), np.nan)
+    beta = np.where(moving, -curvature / safe, np.nan)
+    lines = []
+    for a_row, b_row, m_row in zip(alpha.tolist(), beta.tolist(), moving.tolist()):
+        lines.append([(a, b) for a, b, m in zip(a_row, b_row, m_row) if m])
+    return lines
+
+
+def _profile(ds: np.ndarray, tangent: np.ndarray, curvature: np.ndarray, x_max: np.ndarray, amax: np.ndarray,
+             lines: list | None = None) -> np.ndarray:
     """Backward then forward pass: x = sdot^2 at each waypoint, shape (k,)."""
+    if lines is None:
+        lines = _u_bound_lines(tangent, curvature, amax)
     m = len(ds)
-    xb = np.empty(m + 1)
-    xb[m] = 0.0
+    ds2 = (2.0 * ds).tolist()
+    cap = x_max.tolist()
+    xb = [0.0] * (m + 1)
     for i in range(m - 1, -1, -1):
-        lo, _ = _u_bounds(tangent[i + 1], curvature[i + 1], xb[i + 1], amax)
-        xb[i] = min(x_max[i], xb[i + 1] - 2.0 * ds[i] * min(lo, 0.0))
-    x = np.empty(m + 1)
-    x[0] = 0.0
+        x_next, row = xb[i + 1], lines[i + 1]
+        lo = max([a + b * x_next for a, b in row]) if row else -np.inf
+        xb[i] = min(cap[i], x_next - ds2[i] * min(lo, 0.0))
+    x = [0.0] * (m + 1)
     for i in range(m):
-        _, hi = _u_bounds(tangent[i], curvature[i], x[i], amax)
-        x[i + 1] = max(0.0, min(xb[i + 1], x[i] + 2.0 * ds[i] * max(hi, 0.0)))
-    return x
+        x_i, row = x[i], lines[i]
+        hi = min([-a + b * x_i for a, b in row]) if row else np.inf
+        x[i + 1] = max(0.0, min(xb[i + 1], x_i + ds2[i] * max(hi, 0.0)))
+    return np.array(x)
 
 
 def time_parameterize(
@@ -270,8 +291,9 @@ def time_parameterize(
         x_max = np.minimum(np.min((vmax / speed_dir) ** 2, axis=1), np.min(amax / np.abs(curvature), axis=1))
     x_max[0] = x_max[-1] = 0.0
 
+    lines = _u_bound_lines(tangent, curvature, amax)
     for _ in range(max_refinements + 1):                     # 3.-4. passes and refinement
-        x = _profile(ds, tangent, curvature, x_max, amax)
+        x = _profile(ds, tangent, curvature, x_max, amax, lines)
         sdot = np.sqrt(x)
         dt = 2.0 * ds / (sdot[:-1] + sdot[1:])
         w = steps / dt[:, None]
