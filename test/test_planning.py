@@ -183,6 +183,30 @@ def test_shortcut_never_lengthens_and_stays_valid(orientation):
     independent_check(scenario, p, dense)
 
 
+def test_shortcut_chord_probes_only_skip_walks(orientation, monkeypatch):
+    """Probing the chord never adds a walk: with probes, the same random pairs lead to at most
+    as many geodesic walks, and the result is still valid and not longer."""
+    from lpo_planner.planning import shortcut as shortcut_module
+
+    scenario, p = orientation
+    planner = make_planner("cbirrt2", scenario, p.scene.boxes, shortcut_attempts=0)
+    raw = planner.plan(p.start, p.goal, p.condition, time_limit_s=TIME_LIMIT_S, seed=1)
+    assert raw.success
+    checker, project_fn = planner.checker_for(p.condition), planner.projection_for(p.condition)
+    walks = []
+    real_walk = shortcut_module.motion_valid
+    monkeypatch.setattr(shortcut_module, "motion_valid", lambda *a, **k: walks.append(1) or real_walk(*a, **k))
+    counts = {}
+    for probes in (0, 3):
+        walks.clear()
+        short = shortcut_path(checker, project_fn, raw.path, np.random.default_rng(5), attempts=30, probes=probes)
+        counts[probes] = len(walks)
+        assert short.length_after_rad <= short.length_before_rad + 1e-12
+        fresh = scenario.collision_checker(p.condition, list(p.scene.boxes))
+        assert all(fresh.is_valid(q) for q in short.path)
+    assert counts[3] <= counts[0] and counts[0] > 0
+
+
 def test_verify_path_rejects_bad_paths(orientation):
     scenario, p = orientation
     checker = scenario.collision_checker(p.condition, list(p.scene.boxes))

@@ -10,6 +10,14 @@ every waypoint of the result is either an input waypoint or one ``motion_valid``
 walk's steps are at most lam delta, so the planner densifies and verifies the result again.
 The attempt count makes it deterministic for a given random generator; the deadline only cuts
 it short.
+
+Before walking, an attempt probes its chord: the points at 1/4, 1/2 and 3/4 of the way from
+q_i to q_j are projected and checked, and the attempt is skipped when one fails (``probes``,
+0 disables). A probe costs one projection and one check, a walk one per 0.05 rad; a skipped
+attempt is one whose walk would most likely have failed too. Measured (LCBiRRT-LPO paths of
+committed problems 0-19 / 0-14 / 0-14, 50 attempts, same random pairs, 2-core CPU): shortcut
+time -21 / -28 / -25 % (orientation / closed chain / closed chain + level), shortened length
++0.05 / +0.6 / +0.9 %.
 """
 
 from __future__ import annotations
@@ -54,6 +62,7 @@ def shortcut_path(
     deadline_s: float | None = None,
     delta_rad: float = GEODESIC_STEP_RAD,
     lam: float = GEODESIC_MAX_STEP_RATIO,
+    probes: int = 3,
 ) -> ShortcutResult:
     """Shorten ``path`` by random geodesic shortcuts (see the module docstring).
 
@@ -65,6 +74,7 @@ def shortcut_path(
         attempts: number of index pairs tried.
         deadline_s: ``time.perf_counter()`` value after which no new attempt starts.
         delta_rad, lam: the geodesic's step and jump ratio (as ``motion_valid``).
+        probes: chord points projected and checked before a walk (0: none).
     """
     path = np.asarray(path, dtype=float)
     if path.ndim != 2:
@@ -85,6 +95,8 @@ def shortcut_path(
         old = float(steps[i:j].sum())
         if np.linalg.norm(path[j] - path[i]) >= old:
             continue  # even a straight chord would not be shorter
+        if not _chord_clear(checker, project, path[i], path[j], probes):
+            continue
         walk = motion_valid(checker, project, path[i], path[j], delta_rad, lam)
         if not walk.valid:
             continue
@@ -95,3 +107,13 @@ def shortcut_path(
         steps = np.concatenate([steps[:i], new_steps, steps[j:]])
         accepted += 1
     return ShortcutResult(path, done, accepted, before, path_length_rad(path), cut)
+
+
+def _chord_clear(checker: CollisionChecker, project: Projection, a: np.ndarray, b: np.ndarray, probes: int) -> bool:
+    """Whether the chord a -> b, projected at ``probes`` evenly spaced interior points, stays
+    valid (a cheap filter before the geodesic walk; True when probes is 0)."""
+    for t in np.arange(1, probes + 1) / (probes + 1):
+        q, ok = project(a + t * (b - a))
+        if not ok or not checker.is_valid(q):
+            return False
+    return True
