@@ -188,7 +188,7 @@ def _u_bounds(tangent: np.ndarray, curvature: np.ndarray, x: float, amax: np.nda
     return (float(lo.max()), float(hi.min())) if len(c) else (-np.inf, np.inf)
 
 
-def _u_bound_lines(tangent: np.ndarray, curvature: np.ndarray, amax: np.ndarray) -> tuple[list, list]:
+def _u_bound_lines(tangent: np.ndarray, curvature: np.ndarray, amax: np.ndarray) -> list[list[tuple[float, float]]]:
     """``_u_bounds`` as lines in x, per waypoint: lo(x) = max_j (alpha_j + beta_j x) and
     hi(x) = min_j (-alpha_j + beta_j x), alpha_j = -a_j / |q'_j|, beta_j = -q''_j / q'_j
     (joints with q'_j = 0 left out). Python lists of (alpha, beta) pairs, one list per waypoint,
@@ -204,7 +204,7 @@ def _u_bound_lines(tangent: np.ndarray, curvature: np.ndarray, amax: np.ndarray)
 
 
 def _profile(ds: np.ndarray, tangent: np.ndarray, curvature: np.ndarray, x_max: np.ndarray, amax: np.ndarray,
-             lines: list | None = None) -> np.ndarray:
+             lines: list[list[tuple[float, float]]] | None = None) -> np.ndarray:
     """Backward then forward pass: x = sdot^2 at each waypoint, shape (k,)."""
     if lines is None:
         lines = _u_bound_lines(tangent, curvature, amax)
