@@ -194,13 +194,10 @@ def _u_bound_lines(tangent: np.ndarray, curvature: np.ndarray, amax: np.ndarray)
     (joints with q'_j = 0 left out). Python lists of (alpha, beta) pairs, one list per waypoint,
     so the passes' scalar loop runs without numpy's per-call overhead."""
     moving = np.abs(tangent) > 1e-12
-    safe = np.where(moving, tangent, 1.0)
-    alpha = np.where(moving, -amax / np.abs(safe), np.nan)
-    beta = np.where(moving, -curvature / safe, np.nan)
-    lines = []
-    for a_row, b_row, m_row in zip(alpha.tolist(), beta.tolist(), moving.tolist()):
-        lines.append([(a, b) for a, b, m in zip(a_row, b_row, m_row) if m])
-    return lines
+    safe = np.where(moving, tangent, 1.0)  # the rows' still joints are dropped below
+    alpha, beta = -amax / np.abs(safe), -curvature / safe
+    return [[(a, b) for a, b, m in zip(a_row, b_row, m_row) if m]
+            for a_row, b_row, m_row in zip(alpha.tolist(), beta.tolist(), moving.tolist())]
 
 
 def _profile(ds: np.ndarray, tangent: np.ndarray, curvature: np.ndarray, x_max: np.ndarray, amax: np.ndarray,

@@ -79,7 +79,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
     beta_full = cfg.beta_max * scenario.latent_dim / scenario.robot.nq
     stopper = EarlyStopping(cfg.patience)
     residual = ManifoldResidual(scenario) if cfg.manifold_weight > 0 else None
-    val_gen = torch.Generator(device=device)
+    val_gen = torch.Generator(device=device) if residual is not None else None
     t0 = time.perf_counter()
     bar = tqdm(range(1, cfg.steps + 1), desc=f"cvae {scenario.name}", disable=not progress, unit="step")
     step = 0
