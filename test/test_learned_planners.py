@@ -185,7 +185,26 @@ def test_lcbirrt_options_reject_out_of_range_values():
 
     for bad, match in ((dict(stuck_local_rad=-0.1), "stuck_local_rad"), (dict(p_stuck_local=1.5), "p_stuck_local"),
                        (dict(stuck_ratio=-1.0), "stuck_ratio"), (dict(interval=-1), "interval"),
-                       (dict(gamma=0.0), "gamma"), (dict(latent_step=1.0), "latent_step")):
+                       (dict(gamma=0.0), "gamma"), (dict(latent_step=1.0), "latent_step"),
+                       (dict(fallback_replans=-1), "fallback_replans"), (dict(fallback_replans=2.5), "fallback_replans")):
         with pytest.raises(ValueError, match=match):
             LCBiRRTOptions(**bad)
     assert LCBiRRTOptions(stuck_local_rad=0.0).stuck_local_rad == 0.0  # 0: uniform targets only
+
+
+def test_many_replans_hand_the_search_to_the_configuration_space_fallback(setup):
+    """After fallback_replans rejected candidate paths the latent trees are dropped and CBiRRT2
+    plans; the result says so and its path passes the same verification. 0 keeps the paper's loop."""
+    scenario, _ = setup
+    problem, planner = _planner(setup, 5)
+    paper = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert paper.success and paper.replans >= 1 and not paper.fallback  # default 200: not reached here
+    planner.options.fallback_replans = 1
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert result.status is PlanStatus.SOLVED, result.message
+    assert result.fallback and "fallback (CBiRRT2) after 1 replans" in result.message
+    assert result.replans == 1  # the fallback checks eagerly: no further replans
+    independent_check(scenario, problem, result.path)
+    planner.options.fallback_replans = 0
+    again = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert not again.fallback and np.array_equal(again.path, paper.path)  # the default did not act on this run

@@ -115,6 +115,8 @@ class SearchStats:
         check_time_s: time the search spent in lazy path checks (reported as check time,
             not search time: the paper's Fig. 6 split).
         tree_sizes: nodes per tree (start tree, goal tree).
+        fallback: the latent search gave way to its configuration-space fallback (LCBiRRT's
+            ``fallback_replans``).
     """
 
     iterations: int = 0
@@ -123,6 +125,7 @@ class SearchStats:
     moves_succeeded: int = 0
     check_time_s: float = 0.0
     tree_sizes: tuple[int, ...] = ()
+    fallback: bool = False
 
 
 @dataclass
@@ -330,10 +333,12 @@ class Planner(abc.ABC):
         st = ctx.stats
         common = dict(setup_time_s=setup_s, search_time_s=search_s, iterations=st.iterations, replans=st.replans,
                       moved_waypoints=st.moved_waypoints, moves_succeeded=st.moves_succeeded,
-                      tree_sizes=tuple(st.tree_sizes))
+                      tree_sizes=tuple(st.tree_sizes), fallback=st.fallback)
         if outcome.path is None:
             status = PlanStatus.TIMED_OUT if ctx.expired() else PlanStatus.FAILED
             message = f"no path within {time_limit_s:g} s" if status is PlanStatus.TIMED_OUT else outcome.message
+            if st.fallback and status is PlanStatus.TIMED_OUT:
+                message += f" (configuration-space fallback after {st.replans} replans)"
             return finish(status, message, check_time_s=st.check_time_s, **common)
 
         opts = self.options

@@ -37,7 +37,7 @@ other tree's node connects the trees at once.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import torch
@@ -49,8 +49,13 @@ from ..networks.bundle import ScenarioModels
 from ..scenarios import Scenario
 from ..sdf import SignedDistanceField
 from .base import Planner, PlannerOptions, SearchContext, SearchOutcome, register_planner
-from .cbirrt2 import CONFIGURATION_STEP_RAD, Extend
+from .cbirrt2 import CBiRRT2, CBiRRT2Options, CONFIGURATION_STEP_RAD, Extend
 from .latent_models import LatentModels
+
+
+FALLBACK_REPLANS = {"panda_orientation": 0, "panda_dual": 100, "panda_dual_orientation": 100}
+"""Default ``fallback_replans`` per scenario (others: 0). On the single arm CBiRRT2 is no help
+where the latent search struggles (a start boxed in under the shelf), so the fallback is off."""
 
 
 @dataclass
@@ -87,6 +92,11 @@ class LCBiRRTOptions(PlannerOptions):
             solved, panda_dual 95 -> 98, panda_dual_orientation 93 -> 94; problem 2 of
             panda_orientation, seeds 0-5 at 10 s: 5.65, 3.83, >10, 0.41, >10, 1.48 s ->
             0.84, 0.50, 0.34, 0.43, 0.36, 0.37 s (stuck_ratio 10).
+        fallback_replans: our addition. After this many rejected candidate paths (replans) the
+            learned models are taken to mislead the search in this scene: the latent trees are
+            dropped and CBiRRT2 plans from start and goal for the rest of the time limit
+            (``PlanResult.fallback`` says so). 0 disables it (the paper's algorithm); None takes
+            the scenario's measured default, ``FALLBACK_REPLANS`` (BENCHMARKS.md, run 9).
     """
 
     interval: int = 0
@@ -103,11 +113,15 @@ class LCBiRRTOptions(PlannerOptions):
     p_q_stuck: float = 1.0
     stuck_local_rad: float = 0.25
     p_stuck_local: float = 0.5
+    fallback_replans: int | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.stuck_ratio < 0 or not 0 <= self.p_q_stuck <= 1:
             raise ValueError(f"stuck_ratio must be >= 0 and p_q_stuck in [0, 1], got {self.stuck_ratio}, {self.p_q_stuck}")
+        if self.fallback_replans is not None and (int(self.fallback_replans) != self.fallback_replans
+                                                  or self.fallback_replans < 0):
+            raise ValueError(f"fallback_replans must be an integer >= 0, got {self.fallback_replans!r}")
         if not self.stuck_local_rad >= 0 or not 0 <= self.p_stuck_local <= 1:
             raise ValueError(f"stuck_local_rad must be >= 0 and p_stuck_local in [0, 1], got "
                              f"{self.stuck_local_rad}, {self.p_stuck_local}")
@@ -241,6 +255,8 @@ class LCBiRRT(Planner):
         self._bound: LatentModels | None = None
         self._bound_key: bytes | None = None
         self._buffer = np.zeros((0, scenario.latent_dim))
+        shared = {f.name: getattr(self.options, f.name) for f in fields(PlannerOptions)}
+        self._fallback_planner = CBiRRT2(scenario, boxes, CBiRRT2Options(**shared, step_rad=self.options.q_step_rad))
 
     def prepare(self, condition: np.ndarray) -> None:
         """Bind the networks to this scene and condition (grid features encoded once)."""
@@ -425,6 +441,13 @@ class LCBiRRT(Planner):
             ctx.stats.check_time_s += time.perf_counter() - t0
 
     # ---------------------------------------------------------------------------- search
+    def _fallback(self, ctx: SearchContext) -> SearchOutcome:
+        """CBiRRT2 from start and goal for the rest of the time limit (``fallback_replans``)."""
+        ctx.stats.fallback = True
+        replans = ctx.stats.replans
+        out = self._fallback_planner._search(ctx)
+        return SearchOutcome(out.path, f"configuration-space fallback (CBiRRT2) after {replans} replans: {out.message}")
+
     def _search(self, ctx: SearchContext) -> SearchOutcome:
         o, rng, bound = self.options, ctx.rng, self._bound
         self._buffer = np.zeros((0, self.scenario.latent_dim))  # no samples left from an earlier query
@@ -436,7 +459,10 @@ class LCBiRRT(Planner):
             ctx.stats.tree_sizes = (t_a.size, t_b.size) if a_is_start else (t_b.size, t_a.size)
             return SearchOutcome(path, message)
 
+        fallback_after = FALLBACK_REPLANS.get(self.scenario.name, 0) if o.fallback_replans is None else o.fallback_replans
         while not ctx.expired():
+            if 0 < fallback_after <= ctx.stats.replans:
+                return self._fallback(ctx)
             ctx.stats.iterations += 1
             if rng.random() < o.goal_bias:
                 u_rand = t_b.u[0]

@@ -59,6 +59,8 @@ class PlanResult:
         moved_waypoints: waypoints the local path optimisation tried to move (LPO only).
         moves_succeeded: of those, moves that reached a valid configuration.
         tree_sizes: nodes per tree, (start tree, goal tree).
+        fallback: the latent planners only: after ``fallback_replans`` rejected candidate paths
+            the search went on as CBiRRT2 (the path, if any, is CBiRRT2's).
         path_length_rad: joint-space length of ``path`` (sum of Euclidean steps), radians.
         raw_path_length_rad: length of the path the search returned, before shortcutting.
         shortcuts: shortcuts accepted (of ``shortcut_attempts`` tried).
@@ -83,6 +85,7 @@ class PlanResult:
     moved_waypoints: int = 0
     moves_succeeded: int = 0
     tree_sizes: tuple[int, ...] = field(default_factory=tuple)
+    fallback: bool = False
     path_length_rad: float = 0.0
     raw_path_length_rad: float = 0.0
     shortcuts: int = 0
