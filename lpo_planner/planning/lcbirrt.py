@@ -23,6 +23,8 @@ exactly checked configuration once the lazy check has seen it.
             RandomConfigQ() or, with probability p_stuck_local, a checked node of T_small
             plus Gaussian noise of stuck_local_rad per joint
         Swap(T_a, T_b)
+        after fallback_replans rejected paths (our addition; off on the single arm):
+            drop the trees, CBiRRT2 from start and goal for the rest of the time
 
 CheckPathValid decodes, projects and checks each unchecked waypoint exactly (Coal), then each
 unchecked edge by the discrete geodesic. Every ``interval``-th Reached event it runs local
@@ -96,7 +98,7 @@ class LCBiRRTOptions(PlannerOptions):
             learned models are taken to mislead the search in this scene: the latent trees are
             dropped and CBiRRT2 plans from start and goal for the rest of the time limit
             (``PlanResult.fallback`` says so). 0 disables it (the paper's algorithm); None takes
-            the scenario's measured default, ``FALLBACK_REPLANS`` (BENCHMARKS.md, run 9).
+            the scenario's measured default, ``FALLBACK_REPLANS`` (benchmarks/fallback/).
     """
 
     interval: int = 0
