@@ -266,6 +266,10 @@ class PlannerNode(Node):
             response.path_length = float(r.path_length_rad)
 
 
+SPIN_PERIOD_S = 0.5
+"""Longest wait of the node's executor between checks for a shutdown (SIGINT / SIGTERM)."""
+
+
 def main(args: list[str] | None = None) -> int:
     """Console script ``lpo_planner_node``: run until SIGINT / SIGTERM; exit 2 when it cannot start."""
     # kill -USR1 <pid> prints every thread's stack to stderr (for a node that seems stuck)
@@ -281,7 +285,12 @@ def main(args: list[str] | None = None) -> int:
         executor = MultiThreadedExecutor(num_threads=3)
         executor.add_node(node)
         try:
-            executor.spin()
+            # spin_once with a timeout rather than spin(): on SIGTERM rclpy shuts the context
+            # down from its signal handler, and once (in a full test run) the blocked wait was
+            # not woken and the node hung until SIGKILL; the loop sees the shutdown within
+            # SPIN_PERIOD_S either way
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=SPIN_PERIOD_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
