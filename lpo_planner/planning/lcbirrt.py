@@ -257,8 +257,6 @@ class LCBiRRT(Planner):
         self._bound: LatentModels | None = None
         self._bound_key: bytes | None = None
         self._buffer = np.zeros((0, scenario.latent_dim))
-        shared = {f.name: getattr(self.options, f.name) for f in fields(PlannerOptions)}
-        self._fallback_planner = CBiRRT2(scenario, boxes, CBiRRT2Options(**shared, step_rad=self.options.q_step_rad))
 
     def prepare(self, condition: np.ndarray) -> None:
         """Bind the networks to this scene and condition (grid features encoded once)."""
@@ -447,7 +445,9 @@ class LCBiRRT(Planner):
         """CBiRRT2 from start and goal for the rest of the time limit (``fallback_replans``)."""
         ctx.stats.fallback = True
         replans = ctx.stats.replans
-        out = self._fallback_planner._search(ctx)
+        shared = {f.name: getattr(self.options, f.name) for f in fields(PlannerOptions)}
+        fallback = CBiRRT2(self.scenario, self.boxes, CBiRRT2Options(**shared, step_rad=self.options.q_step_rad))
+        out = fallback._search(ctx)
         return SearchOutcome(out.path, f"configuration-space fallback (CBiRRT2) after {replans} replans: {out.message}")
 
     def _search(self, ctx: SearchContext) -> SearchOutcome:

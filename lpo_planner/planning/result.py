@@ -59,7 +59,7 @@ class PlanResult:
         moved_waypoints: waypoints the local path optimisation tried to move (LPO only).
         moves_succeeded: of those, moves that reached a valid configuration.
         tree_sizes: nodes per tree, (start tree, goal tree).
-        fallback: the latent planners only: after ``fallback_replans`` rejected candidate paths
+        fallback: LCBiRRT(-LPO) only: after ``fallback_replans`` rejected candidate paths
             the search went on as CBiRRT2 (the path, if any, is CBiRRT2's).
         path_length_rad: joint-space length of ``path`` (sum of Euclidean steps), radians.
         raw_path_length_rad: length of the path the search returned, before shortcutting.
