@@ -290,7 +290,7 @@ def test_time_parameterisation_passes_match_the_plain_u_bounds():
         x_max = rng.uniform(0.5, 5.0, len(q))
         x_max[[0, -1]] = 0.0
         amax = panda_acceleration_limits(nq)
-        fast = timing._profile(ds, tangent, curvature, x_max, amax)
+        fast = timing._profile(ds, x_max, timing._u_bound_lines(tangent, curvature, amax))
         assert np.allclose(fast, plain_profile(ds, tangent, curvature, x_max, amax), rtol=1e-12, atol=1e-12)
         assert fast[0] == 0.0 and fast[-1] == 0.0 and np.all(fast <= x_max + 1e-12)
 

@@ -200,11 +200,9 @@ def _u_bound_lines(tangent: np.ndarray, curvature: np.ndarray, amax: np.ndarray)
             for a_row, b_row, m_row in zip(alpha.tolist(), beta.tolist(), moving.tolist())]
 
 
-def _profile(ds: np.ndarray, tangent: np.ndarray, curvature: np.ndarray, x_max: np.ndarray, amax: np.ndarray,
-             lines: list[list[tuple[float, float]]] | None = None) -> np.ndarray:
-    """Backward then forward pass: x = sdot^2 at each waypoint, shape (k,)."""
-    if lines is None:
-        lines = _u_bound_lines(tangent, curvature, amax)
+def _profile(ds: np.ndarray, x_max: np.ndarray, lines: list[list[tuple[float, float]]]) -> np.ndarray:
+    """Backward then forward pass: x = sdot^2 at each waypoint, shape (k,); ``lines`` from
+    ``_u_bound_lines``."""
     m = len(ds)
     ds2 = (2.0 * ds).tolist()
     cap = x_max.tolist()
@@ -290,7 +288,7 @@ def time_parameterize(
 
     lines = _u_bound_lines(tangent, curvature, amax)
     for _ in range(max_refinements + 1):                     # 3.-4. passes and refinement
-        x = _profile(ds, tangent, curvature, x_max, amax, lines)
+        x = _profile(ds, x_max, lines)
         sdot = np.sqrt(x)
         dt = 2.0 * ds / (sdot[:-1] + sdot[1:])
         w = steps / dt[:, None]
