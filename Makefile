@@ -19,14 +19,14 @@ demo: setup
 
 # Regenerate every scenario's data set (into data/, not committed) and train its models into
 # models/<scenario>/ from scratch, with the sizes and schedules of the shipped models (their
-# model cards record them). Long: about five hours on 2 cores, estimated from its parts (README, Shipped models).
+# model cards record them). Long: about six hours on 2 cores, estimated from its parts (README, Shipped models).
 SCENARIOS := panda_orientation panda_dual panda_dual_orientation
 GEN_panda_orientation := --scenes 2000
 GEN_panda_dual := --size 50000 --scenes 2000
-GEN_panda_dual_orientation := --size 50000
+GEN_panda_dual_orientation := --size 50000 --scenes 2000
 TRAIN_panda_orientation := --validity-steps 6000 --distance-steps 16000
 TRAIN_panda_dual := --cvae-steps 40000 --validity-steps 12000 --distance-steps 8000
-TRAIN_panda_dual_orientation := --cvae-steps 40000
+TRAIN_panda_dual_orientation := --cvae-steps 40000 --validity-steps 12000 --distance-steps 8000
 models: setup
 	for s in $(SCENARIOS); do \
 	  case $$s in \
