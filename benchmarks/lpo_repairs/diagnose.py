@@ -29,7 +29,6 @@ from lpo_planner.scenarios import load_scenario
 class Recorder:
     def __init__(self) -> None:
         self.in_check = self.in_repair = False
-        self.stage = ""
         self.repairs: collections.Counter = collections.Counter()
         self.collisions: list[tuple[float, float, bool]] = []  # (edge length, walked, from a root) rad
         self.recon_jump: list[float] = []
