@@ -1,6 +1,6 @@
 """Why LPO's edge repairs fail: where path-check edges collide and at which stage repairs stop.
 
-usage: python benchmarks/lpo_repairs/diagnose.py SCENARIO FIRST LAST [INTERVAL]
+usage: python benchmarks/lpo_repairs/diagnose.py SCENARIO FIRST LAST [INTERVAL [OPTIONS-JSON]]
 
 Plans committed problems FIRST..LAST-1 with LCBiRRT-LPO (seed 0, 5 s) and wraps, without
 changing them, the planner's edge check, MoveNodeZ and edge repair to count:
@@ -15,6 +15,7 @@ Timings are not measured here (the wrappers add work).
 from __future__ import annotations
 
 import collections
+import json
 import sys
 
 import numpy as np
@@ -51,12 +52,12 @@ class Recorder:
                 rec.collisions.append((float(np.linalg.norm(b - a)), walked, from_root))
             return result
 
-        def move_w(self, z, ctx):
+        def move_w(self, z, ctx, *rest):
             if rec.in_repair:
                 q_j = self._bound.decode(z)[0]  # z = E(q_j); its decode, projected, is the jump
                 q_rec, ok = ctx.project(q_j)
                 rec.recon_jump.append(float(np.linalg.norm(q_rec - rec.current_q)) if ok else np.nan)
-            q, z_new = move(self, z, ctx)
+            q, z_new = move(self, z, ctx, *rest)
             if rec.in_repair and q is not None:
                 rec.move_jump.append(float(np.linalg.norm(q - rec.current_q)))
             return q, z_new
@@ -74,10 +75,10 @@ class Recorder:
                 calls["edges"] += 1
                 return edge(self, a, b, c)
 
-            def counting_move(z, c):
+            def counting_move(z, c, *rest):
                 calls["moves"] += 1
                 rec.current_q = rec.points[calls["moves"] - 1]
-                return move_w(self, z, c)
+                return move_w(self, z, c, *rest)
 
             self._edge, self._move_node_z = counting_edge, counting_move
             try:
@@ -114,6 +115,7 @@ class Recorder:
 def main() -> None:
     scenario_name, first, last = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
     interval = int(sys.argv[4]) if len(sys.argv) > 4 else 1
+    options = json.loads(sys.argv[5]) if len(sys.argv) > 5 else {}
     torch.set_num_threads(1)
     scenario, problems = load_scenario(scenario_name), load_problem_set(scenario_name)
     rec = Recorder()
@@ -121,14 +123,14 @@ def main() -> None:
     replans = 0
     for k in range(first, last):
         problem = load_problem(scenario, k, problems)
-        planner = planner_for_problem("lcbirrt_lpo", scenario, problem, None, interval=interval)
+        planner = planner_for_problem("lcbirrt_lpo", scenario, problem, None, interval=interval, **options)
         rec.roots = np.stack([problem.start, problem.goal])
         result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=5.0, seed=0)
         replans += result.replans
         print(f"problem {k}: {result.status.value}, {result.replans} replans, "
               f"{result.moves_succeeded}/{result.moved_waypoints} moves", flush=True)
     c = np.array(rec.collisions)
-    print(f"\n{scenario_name}, problems {first}-{last - 1}, LCBiRRT-LPO interval {interval}: {replans} replans")
+    print(f"\n{scenario_name}, problems {first}-{last - 1}, LCBiRRT-LPO interval {interval} {options}: {replans} replans")
     print(f"path-check edges failing by collision: {len(c)}; length median {np.median(c[:, 0]):.2f} rad; "
           f"walked before the collision: median {np.median(c[:, 1]):.3f} rad, "
           f"{np.mean(c[:, 1] < 0.05):.0%} collide at the first 0.05 rad step; "

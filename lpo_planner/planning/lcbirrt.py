@@ -45,7 +45,7 @@ import numpy as np
 import torch
 from scipy.special import ndtr, ndtri
 
-from ..geodesic import motion_valid
+from ..geodesic import GeodesicResult, motion_valid
 from ..grid import voxelize_boxes
 from ..networks.bundle import ScenarioModels
 from ..scenarios import Scenario
@@ -99,6 +99,14 @@ class LCBiRRTOptions(PlannerOptions):
             dropped and CBiRRT2 plans from start and goal for the rest of the time limit
             (``PlanResult.fallback`` says so). 0 disables it (the paper's algorithm); None takes
             the scenario's measured default, ``FALLBACK_REPLANS`` (benchmarks/fallback/).
+        residual_moves: our addition, off by default. MoveNodeZ of an edge interpolant q_j
+            applies the decoder's change D(z) - D(E(q_j)) to q_j instead of jumping to the
+            CVAE's reconstruction of it (see ``_move_node_z``).
+        skip_endpoint_repairs, endpoint_steps: our addition, off by default. No edge repair
+            when the edge failed within endpoint_steps * delta_rad of its parent or child.
+            Neither pays on the closed chain (benchmarks/lpo_repairs/: all 100 panda_dual
+            problems, seeds 0-1, 5 s, paired; LPO interval 5 / LCBiRRT 1.02 without them,
+            1.06 with both), so the paper's MoveNodeZ and repairs stay the default.
     """
 
     interval: int = 0
@@ -116,6 +124,9 @@ class LCBiRRTOptions(PlannerOptions):
     stuck_local_rad: float = 0.25
     p_stuck_local: float = 0.5
     fallback_replans: int | None = None
+    residual_moves: bool = False
+    skip_endpoint_repairs: bool = False
+    endpoint_steps: float = 1.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -303,12 +314,21 @@ class LCBiRRT(Planner):
         result = motion_valid(ctx.checker, ctx.project, a, b, o.delta_rad, o.lam)
         return result.waypoints if result.valid else None
 
-    def _move_node_z(self, z: np.ndarray, ctx: SearchContext) -> tuple[np.ndarray | None, np.ndarray]:
-        """MoveNodeZ (Algorithm 3): gradient ascent on the predicted distance, checked exactly."""
+    def _move_node_z(self, z: np.ndarray, ctx: SearchContext, q_ref: np.ndarray | None = None
+                     ) -> tuple[np.ndarray | None, np.ndarray]:
+        """MoveNodeZ (Algorithm 3): gradient ascent on the predicted distance, checked exactly.
+
+        With ``q_ref`` (the configuration z encodes) and ``residual_moves``, each decode is
+        shifted by q_ref - D(z0), so that the move applies the decoder's change D(z) - D(z0)
+        to q_ref rather than jumping to the CVAE's reconstruction of it.
+        """
         ctx.stats.moved_waypoints += 1
+        offset = 0.0
+        if q_ref is not None and self.options.residual_moves:
+            offset = q_ref - self._bound.decode(z)[0]
         for _ in range(self.options.n_max):
             z = z + self.options.gamma * self._bound.distance_gradient(z)
-            q = self._project_checked(self._bound.decode(z)[0], ctx)
+            q = self._project_checked(self._bound.decode(z)[0] + offset, ctx)
             if q is not None:
                 ctx.stats.moves_succeeded += 1
                 return q, z
@@ -379,6 +399,21 @@ class LCBiRRT(Planner):
             out.append(q)
         return out
 
+    def _repairable(self, failed: GeodesicResult, q_child: np.ndarray) -> bool:
+        """Whether an edge repair can help (``skip_endpoint_repairs``, our addition): not when
+        the edge failed within ``endpoint_steps`` geodesic steps of its parent or its child,
+        which no interpolant lies near, so that the first or last sub-edge runs into the same
+        obstacle (benchmarks/lpo_repairs/)."""
+        o = self.options
+        if not o.skip_endpoint_repairs:
+            return True
+        w = failed.waypoints
+        if len(w) < 2:
+            return False
+        walked = float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum())
+        margin = o.endpoint_steps * o.delta_rad
+        return walked > margin and float(np.linalg.norm(q_child - w[-1])) > margin
+
     def _repair_edge(self, tree: LatentTree, i_parent: int, i: int, ctx: SearchContext) -> bool:
         """LPO of an invalid edge parent -> i (Algorithm 2, lines 8-13): interpolate, move, check."""
         points = self._interpolate_q(tree.q[i_parent], tree.q[i], ctx)
@@ -388,7 +423,7 @@ class LCBiRRT(Planner):
         for q_j in points:
             # every interpolant is moved, valid or not (Algorithm 2): one gradient step pushes
             # the whole local path away from the obstacle the edge ran into
-            q_move, z_move = self._move_node_z(self._bound.encode(q_j)[0], ctx)
+            q_move, z_move = self._move_node_z(self._bound.encode(q_j)[0], ctx, q_j)
             if q_move is None:
                 return False
             edge = self._edge(prev, q_move, ctx)
@@ -424,10 +459,11 @@ class LCBiRRT(Planner):
                 tree.q[i] = q
             if tree.edges[i] is None:
                 p = int(tree.parent[i])
-                edge = self._edge(tree.q[p], tree.q[i], ctx)
-                if edge is not None:
-                    tree.set_edge(i, edge)
-                elif not (lpo and self._repair_edge(tree, p, i, ctx)):
+                o = self.options
+                result = motion_valid(ctx.checker, ctx.project, tree.q[p], tree.q[i], o.delta_rad, o.lam)
+                if result.valid:
+                    tree.set_edge(i, result.waypoints)
+                elif not (lpo and self._repairable(result, tree.q[i]) and self._repair_edge(tree, p, i, ctx)):
                     tree.delete_branch(i)
                     return i
         return None
