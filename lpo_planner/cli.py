@@ -183,6 +183,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg.cvae.hidden = tuple(args.cvae_hidden)
     if args.cvae_beta is not None:
         cfg.cvae.beta_max = args.cvae_beta
+    if args.cvae_latent is not None:
+        if args.cvae_latent < 1:
+            raise ValueError(f"--cvae-latent must be >= 1, got {args.cvae_latent}")
+        cfg.cvae.latent_dim = args.cvae_latent
     if args.cvae_manifold_weight is not None:
         cfg.cvae.manifold_weight = args.cvae_manifold_weight
     if args.encoder is not None:
@@ -334,6 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--distance-steps", type=int, help="distance network steps (default 4000)")
     p.add_argument("--cvae-hidden", type=int, nargs="+", help="CVAE hidden layer sizes (default 512 512)")
     p.add_argument("--cvae-beta", type=float, help="KL weight before the z_dim/x_dim scaling (default 0.1, the reference's)")
+    p.add_argument("--cvae-latent", type=int, help="size of z (default: the scenario's n - l, the paper's)")
     p.add_argument("--cvae-manifold-weight", type=float,
                    help="weight of the decodes' constraint residual in the CVAE loss (default 0: the paper's loss)")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")

@@ -55,7 +55,8 @@ class Scenario:
         name: one of ``SCENARIO_NAMES``.
         robot: the kinematic model.
         constraint: h(q, c) with its condition bounds and default.
-        latent_dim: n - l, the CVAE latent size (REFERENCE section 2).
+        latent_dim: n - l, the paper's CVAE latent size (REFERENCE section 2); the default of
+            a model, which may set its own (``CVAEConfig.latent_dim``).
         grid: the voxel grid of the networks (32^3).
         fixed_boxes: obstacles present in every scene (shelf or tables).
         envelope: the robot's sphere envelope.

@@ -247,7 +247,7 @@ class PlanningService:
             m = self.models[name]
             c = torch.as_tensor(np.tile(s.constraint.default_condition, (8, 1)), dtype=torch.float32).reshape(8, -1)
             with torch.no_grad():
-                z = torch.zeros(8, s.latent_dim)
+                z = torch.zeros(8, m.cvae.latent_dim)
                 q = m.cvae.decode(z, c)
                 m.cvae.encode(q, c)
                 grid = torch.zeros((1, *s.grid.shape))

@@ -229,3 +229,20 @@ def test_cached_validity_labels_share_one_array(tmp_path, single):
     rows = _validity_labels(single, cvae, {"hidden": [8]}, [None] * 3, tmp_path, "train", TrainConfig())
     assert [len(r[0]) for r in rows] == [3, 2, 4] and rows[1][0][0, 0] == 15.0
     assert rows[0][0].base is rows[2][0].base and rows[0][2].base is rows[1][2].base
+
+
+def test_a_latent_size_other_than_n_minus_l_round_trips_and_mismatches_are_named(tmp_path, dual):
+    """CVAEConfig.latent_dim: the CVAE and its heads carry their own z size; the loader rebuilds
+    it from the file and refuses heads whose z size is not the CVAE's."""
+    cvae = build_network("cvae", dual, latent_dim=11, hidden=(16,))
+    assert cvae.encode(torch.zeros(2, dual.robot.nq), torch.zeros(2, 3))[0].shape == (2, 11)
+    save_network(tmp_path, "cvae", dual, cvae, {"hidden": [16]})
+    for kind in ("validity", "distance"):
+        save_network(tmp_path, kind, dual, build_network(kind, dual, latent_dim=11, hidden=(8,)), {"hidden": [8]})
+    models = load_models(tmp_path, dual)
+    assert models.cvae.latent_dim == models.validity.latent_dim == models.distance.latent_dim == 11
+    save_network(tmp_path, "distance", dual, build_network("distance", dual, hidden=(8,)), {"hidden": [8]})
+    with pytest.raises(ModelError, match="distance.pt: latent_dim is 8, but cvae.pt has 11"):
+        load_models(tmp_path, dual)
+    with pytest.raises(ValueError, match="latent_dim must be >= 1"):
+        build_network("cvae", dual, latent_dim=0)

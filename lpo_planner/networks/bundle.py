@@ -3,8 +3,8 @@
 A model folder (``models/<scenario>/``) holds ``cvae.pt``, ``validity.pt``, ``distance.pt`` (each
 ``{"config": ..., "state_dict": ...}``) and ``model_card.json`` (architecture, hyperparameters,
 data sizes, seeds, training time and machine, held-out metrics). The loader checks that each
-file exists, is readable, and matches the scenario (configuration size, condition size, latent
-size, grid shape), and names the file and the reason otherwise.
+file exists, is readable, and matches the scenario (configuration size, condition size, grid
+shape), that the heads' latent size is the CVAE's, and names the file and the reason otherwise.
 """
 
 from __future__ import annotations
@@ -29,23 +29,26 @@ class ModelError(ValueError):
     """A model file is missing, unreadable or does not match its scenario."""
 
 
-def build_network(kind: str, scenario: Scenario, **config) -> nn.Module:
+def build_network(kind: str, scenario: Scenario, latent_dim: int | None = None, **config) -> nn.Module:
     """A fresh network of ``kind`` ("cvae", "validity", "distance") sized for ``scenario``;
-    ``config`` overrides architecture options (hidden, features, encoder, decoded_input)."""
+    ``latent_dim`` is the size of z (None: the scenario's n - l, the paper's choice), ``config``
+    overrides architecture options (hidden, features, encoder, decoded_input)."""
     con = scenario.constraint
+    dz = scenario.latent_dim if latent_dim is None else int(latent_dim)
+    if dz < 1:
+        raise ValueError(f"latent_dim must be >= 1, got {latent_dim}")
     if kind == "cvae":
-        return CVAE(scenario.robot.nq, con.condition_dim, scenario.latent_dim, scenario.robot.lower_rad,
+        return CVAE(scenario.robot.nq, con.condition_dim, dz, scenario.robot.lower_rad,
                     scenario.robot.upper_rad, con.condition_lower, con.condition_upper, **config)
     cls = {"validity": ValidityNet, "distance": DistanceNet}.get(kind)
     if cls is None:
         raise ValueError(f"unknown network {kind!r}; known: {', '.join(NETWORK_FILES)}")
-    return cls(scenario.latent_dim, con.condition_dim, con.condition_lower, con.condition_upper, **config)
+    return cls(dz, con.condition_dim, con.condition_lower, con.condition_upper, **config)
 
 
 def _expected(kind: str, scenario: Scenario) -> dict:
     return {"scenario": scenario.name, "kind": kind, "nq": scenario.robot.nq,
-            "cond_dim": scenario.constraint.condition_dim, "latent_dim": scenario.latent_dim,
-            "grid_shape": list(GRID_SHAPE)}
+            "cond_dim": scenario.constraint.condition_dim, "grid_shape": list(GRID_SHAPE)}
 
 
 def save_network(folder: Path, kind: str, scenario: Scenario, net: nn.Module, config: dict) -> Path:
@@ -53,7 +56,8 @@ def save_network(folder: Path, kind: str, scenario: Scenario, net: nn.Module, co
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / NETWORK_FILES[kind]
     tmp = path.with_suffix(".tmp")
-    meta = _expected(kind, scenario)
+    meta = {**_expected(kind, scenario), "latent_dim": int(net.latent_dim)}
+    config = {**config, "latent_dim": int(net.latent_dim)}
     torch.save({"meta": meta, "config": config, "state_dict": net.state_dict()}, tmp)
     tmp.replace(path)
     return path
@@ -75,6 +79,10 @@ def load_network(folder: Path, kind: str, scenario: Scenario) -> nn.Module:
         if blob["meta"].get(key) != value:
             raise ModelError(f"{path}: {key} is {blob['meta'].get(key)!r}, but scenario {scenario.name} needs {value!r}")
     config = dict(blob["config"])
+    latent_dim = config.setdefault("latent_dim", scenario.latent_dim)  # files before it was a setting
+    if blob["meta"].get("latent_dim") != latent_dim:
+        raise ModelError(f"{path}: latent_dim is {blob['meta'].get('latent_dim')!r} in its header but "
+                         f"{latent_dim!r} in its configuration")
     if "hidden" in config:
         config["hidden"] = tuple(config["hidden"])
     net = build_network(kind, scenario, **config)
@@ -112,6 +120,10 @@ def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("c
     for p in (n.parameters() for n in nets.values()):
         for t in p:
             t.requires_grad_(False)
+    for kind in ("validity", "distance"):
+        if kind in nets and nets[kind].latent_dim != nets["cvae"].latent_dim:
+            raise ModelError(f"{folder / NETWORK_FILES[kind]}: latent_dim is {nets[kind].latent_dim}, but "
+                             f"{NETWORK_FILES['cvae']} has {nets['cvae'].latent_dim} (train them together)")
     for kind in ("validity", "distance"):
         if kind in nets:
             nets[kind].attach_cvae(nets["cvae"])

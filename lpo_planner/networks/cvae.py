@@ -15,7 +15,7 @@ from .layers import ConditionedMLP, Normalizer
 
 class CVAE(nn.Module):
     """Args:
-        nq: configuration size; cond_dim: condition size; latent_dim: n - l.
+        nq: configuration size; cond_dim: condition size; latent_dim: size of z (the paper: n - l).
         q_lower, q_upper: joint limits (nq,), radians; c_lower, c_upper: condition bounds (l,).
         hidden: hidden layer sizes of encoder and decoder (reference 512, 512).
     """

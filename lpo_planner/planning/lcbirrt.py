@@ -267,7 +267,8 @@ class LCBiRRT(Planner):
         self.grid_features = grid_features
         self._bound: LatentModels | None = None
         self._bound_key: bytes | None = None
-        self._buffer = np.zeros((0, scenario.latent_dim))
+        self._latent_dim = models.cvae.latent_dim
+        self._buffer = np.zeros((0, self._latent_dim))
 
     def prepare(self, condition: np.ndarray) -> None:
         """Bind the networks to this scene and condition (grid features encoded once)."""
@@ -275,7 +276,7 @@ class LCBiRRT(Planner):
         if key != self._bound_key:
             self._bound = LatentModels(self.models, self.occupancy, self.sdf, condition, self.grid_features)
             self._bound_key = key
-            self._buffer = np.zeros((0, self.scenario.latent_dim))
+            self._buffer = np.zeros((0, self._latent_dim))
 
     # ------------------------------------------------------------------ sampling and steps
     def _random_z(self, rng: np.random.Generator) -> np.ndarray:
@@ -284,9 +285,9 @@ class LCBiRRT(Planner):
             if len(self._buffer):
                 z, self._buffer = self._buffer[-1], self._buffer[:-1]
                 return z
-            z = rng.standard_normal((self.options.sample_batch, self.scenario.latent_dim))
+            z = rng.standard_normal((self.options.sample_batch, self._latent_dim))
             self._buffer = z[self._bound.valid_probability(z) > self.options.validity_threshold]
-        return rng.standard_normal(self.scenario.latent_dim)  # the network accepts nothing: plain prior
+        return rng.standard_normal(self._latent_dim)  # the network accepts nothing: plain prior
 
     def _extend_z(self, tree: LatentTree, u_target: np.ndarray) -> tuple[Extend, int]:
         """ConstrainedExtendZ: one step of at most latent_step in Phi space, validity-net checked."""
@@ -488,7 +489,7 @@ class LCBiRRT(Planner):
 
     def _search(self, ctx: SearchContext) -> SearchOutcome:
         o, rng, bound = self.options, ctx.rng, self._bound
-        self._buffer = np.zeros((0, self.scenario.latent_dim))  # no samples left from an earlier query
+        self._buffer = np.zeros((0, self._latent_dim))  # no samples left from an earlier query
         z_start, z_goal = bound.encode(np.stack([ctx.start, ctx.goal]))
         t_a, t_b = LatentTree(z_start, ctx.start), LatentTree(z_goal, ctx.goal)
         a_is_start, reached_events = True, 0

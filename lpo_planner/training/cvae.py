@@ -38,6 +38,9 @@ class CVAEConfig:
     patience: int = 6
     seed: int = 0
     manifold_weight: float = 0.0
+    latent_dim: int | None = None
+    """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
+    closed chain better (README, Shipped models)."""
     """Weight of the decoded configurations' constraint residual in the loss (our addition,
     ``manifold_loss.py``; 0: the paper's loss). Applied to posterior and prior decodes."""
 
@@ -68,7 +71,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
                progress: bool = True) -> CVAETrainResult:
     """Train a CVAE on configurations q (N, nq) with conditions c (N, l)."""
     seed_all(cfg.seed)
-    net = build_network("cvae", scenario, hidden=cfg.hidden).to(device)
+    net = build_network("cvae", scenario, latent_dim=cfg.latent_dim, hidden=cfg.hidden).to(device)
     rng = np.random.default_rng(cfg.seed)
     order = rng.permutation(len(q))
     n_val = max(1, int(len(q) * cfg.val_fraction))
@@ -76,7 +79,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
     ct = torch.as_tensor(c, dtype=torch.float32, device=device).reshape(len(q), -1)
     val, train = order[:n_val], order[n_val:]
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr)
-    beta_full = cfg.beta_max * scenario.latent_dim / scenario.robot.nq
+    beta_full = cfg.beta_max * net.latent_dim / scenario.robot.nq
     stopper = EarlyStopping(cfg.patience)
     residual = ManifoldResidual(scenario) if cfg.manifold_weight > 0 else None
     val_gen = torch.Generator(device=device) if residual is not None else None

@@ -36,7 +36,7 @@ def evaluate_cvae(scenario: Scenario, cvae, q_held: np.ndarray, c_held: np.ndarr
     con = scenario.constraint
     cs = (rng.uniform(con.condition_lower, con.condition_upper, (n_prior, con.condition_dim))
           if con.condition_dim else np.zeros((n_prior, 0)))
-    z = rng.standard_normal((n_prior, scenario.latent_dim))
+    z = rng.standard_normal((n_prior, cvae.latent_dim))
     with torch.no_grad():
         q_hat = cvae.decode(torch.as_tensor(z, dtype=torch.float32), torch.as_tensor(cs, dtype=torch.float32)).double().numpy()
         mu, _ = cvae.encode(torch.as_tensor(q_held, dtype=torch.float32), torch.as_tensor(c_held, dtype=torch.float32))

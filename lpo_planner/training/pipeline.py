@@ -93,7 +93,7 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
     card.setdefault("networks", {})
     q, c = load_manifold(data_dir / "manifold.npz")
     n_hold = max(1, len(q) // 10)  # the CVAE trainer validates on its own split; report on the last 10 %
-    cvae_cfg = {"hidden": list(cfg.cvae.hidden)}
+    cvae_cfg = {"hidden": list(cfg.cvae.hidden), "latent_dim": cfg.cvae.latent_dim or scenario.latent_dim}
     if "cvae" in only:
         res = train_cvae(scenario, q[:-n_hold], c[:-n_hold], cfg.cvae, device, cfg.progress)
         cvae = res.net.cpu()
@@ -102,6 +102,7 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
                                     "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in cvae.parameters())}
     else:
         cvae = load_network(out_dir, "cvae", scenario)
+        cvae_cfg = {"hidden": [layer.out_features for layer in cvae.encoder.layers], "latent_dim": cvae.latent_dim}
     card["networks"].setdefault("cvae", {})["held_out"] = evaluate_cvae(scenario, cvae, q[-n_hold:], c[-n_hold:])
     train_scenes = test_scenes = None
     if "validity" in only or "distance" in only:
@@ -112,7 +113,7 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
         sc = cfg.validity if kind == "validity" else cfg.distance
         net_cfg = {"features": sc.features, "encoder": sc.encoder, "hidden": list(sc.hidden),
                    "decoded_input": scenario.robot.nq if sc.decoded_input else 0}
-        net = build_network(kind, scenario, **net_cfg).to(device)
+        net = build_network(kind, scenario, latent_dim=cvae.latent_dim, **net_cfg).to(device)
         frozen = copy.deepcopy(cvae).to(device).eval().requires_grad_(False)
         net.attach_cvae(frozen)
         if kind == "validity":
@@ -158,7 +159,8 @@ def evaluate_shipped(scenario: Scenario, model_dir: Path, data_dir: Path | None 
         q, c = load_manifold(data_dir / "manifold.npz")
         scenes = load_scene_set(data_dir, "test", n_scenes)
         cfg = TrainConfig(workers=workers, progress=False)
-        cvae_cfg = {"hidden": [layer.out_features for layer in models.cvae.encoder.layers]}
+        cvae_cfg = {"hidden": [layer.out_features for layer in models.cvae.encoder.layers],
+                    "latent_dim": models.cvae.latent_dim}
         rows = _validity_labels(scenario, models.cvae, cvae_cfg, scenes, Path(tmp), "test", cfg)
         logits = torch.cat(predict(models.validity, _samples(scenes.occupancy, rows))).numpy()
         return {

@@ -39,7 +39,7 @@ def scene_validity_labels(scenario: Scenario, cvae: CVAE, boxes, rng: np.random.
         c = (rng.uniform(scenario.constraint.condition_lower, scenario.constraint.condition_upper)
              if scenario.condition_dim else scenario.constraint.default_condition)
         checker = scenario.collision_checker(c, boxes)
-        z = rng.standard_normal((per_condition, scenario.latent_dim))
+        z = rng.standard_normal((per_condition, cvae.latent_dim))
         with torch.no_grad():
             q_hat = cvae.decode(torch.as_tensor(z, dtype=torch.float32),
                                 torch.as_tensor(np.tile(c, (per_condition, 1)), dtype=torch.float32)).double().numpy()
@@ -51,7 +51,7 @@ def scene_validity_labels(scenario: Scenario, cvae: CVAE, boxes, rng: np.random.
                 kept[ok].append((zi, c))
     rows = [(z, c, True) for z, c in kept[True]] + [(z, c, False) for z, c in kept[False]]
     return ValidityLabels(
-        np.array([r[0] for r in rows]).reshape(len(rows), scenario.latent_dim),
+        np.array([r[0] for r in rows]).reshape(len(rows), cvae.latent_dim),
         np.array([r[1] for r in rows]).reshape(len(rows), scenario.condition_dim),
         np.array([r[2] for r in rows], dtype=bool),
     )
