@@ -104,9 +104,10 @@ class LCBiRRTOptions(PlannerOptions):
             CVAE's reconstruction of it (see ``_move_node_z``).
         skip_endpoint_repairs, endpoint_steps: our addition, off by default. No edge repair
             when the edge failed within endpoint_steps * delta_rad of its parent or child.
-            Neither pays on the closed chain (benchmarks/lpo_repairs/: all 100 panda_dual
-            problems, seeds 0-1, 5 s, paired; LPO interval 5 / LCBiRRT 1.02 without them,
-            1.06 with both), so the paper's MoveNodeZ and repairs stay the default.
+            Neither paid on the closed chain with its latent-size-8 networks
+            (benchmarks/lpo_repairs/: all 100 panda_dual problems, seeds 0-1, 5 s, paired;
+            LPO interval 5 / LCBiRRT 1.02 without them, 1.06 with both), so the paper's
+            MoveNodeZ and repairs stay the default.
     """
 
     interval: int = 0
