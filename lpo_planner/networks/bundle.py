@@ -121,10 +121,10 @@ def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("c
         for t in p:
             t.requires_grad_(False)
     for kind in ("validity", "distance"):
-        if kind in nets and nets[kind].latent_dim != nets["cvae"].latent_dim:
+        if kind not in nets:
+            continue
+        if nets[kind].latent_dim != nets["cvae"].latent_dim:
             raise ModelError(f"{folder / NETWORK_FILES[kind]}: latent_dim is {nets[kind].latent_dim}, but "
                              f"{NETWORK_FILES['cvae']} has {nets['cvae'].latent_dim} (train them together)")
-    for kind in ("validity", "distance"):
-        if kind in nets:
-            nets[kind].attach_cvae(nets["cvae"])
+        nets[kind].attach_cvae(nets["cvae"])
     return ScenarioModels(scenario.name, nets["cvae"], nets.get("validity"), nets.get("distance"), card)

@@ -310,10 +310,14 @@ class LCBiRRT(Planner):
         q, ok = ctx.project(q_hat)
         return q if ok and ctx.checker.is_valid(q) else None
 
+    def _edge_result(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> GeodesicResult:
+        """The discrete geodesic check of a -> b."""
+        o = self.options
+        return motion_valid(ctx.checker, ctx.project, a, b, o.delta_rad, o.lam)
+
     def _edge(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> np.ndarray | None:
         """The discrete geodesic a -> b (its waypoints) when valid, else None."""
-        o = self.options
-        result = motion_valid(ctx.checker, ctx.project, a, b, o.delta_rad, o.lam)
+        result = self._edge_result(a, b, ctx)
         return result.waypoints if result.valid else None
 
     def _move_node_z(self, z: np.ndarray, ctx: SearchContext, q_ref: np.ndarray | None = None
@@ -461,8 +465,7 @@ class LCBiRRT(Planner):
                 tree.q[i] = q
             if tree.edges[i] is None:
                 p = int(tree.parent[i])
-                o = self.options
-                result = motion_valid(ctx.checker, ctx.project, tree.q[p], tree.q[i], o.delta_rad, o.lam)
+                result = self._edge_result(tree.q[p], tree.q[i], ctx)
                 if result.valid:
                     tree.set_edge(i, result.waypoints)
                 elif not (lpo and self._repairable(result, tree.q[i]) and self._repair_edge(tree, p, i, ctx)):
