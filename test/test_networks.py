@@ -226,7 +226,7 @@ def test_cached_validity_labels_share_one_array(tmp_path, single):
     n = int(counts.sum())
     np.savez_compressed(tmp_path / "validity_train.npz", cvae_key=key, counts=counts,
                         z=np.arange(n * 5.0).reshape(n, 5), c=np.zeros((n, 0)), valid=np.arange(n) % 2 == 0)
-    rows = _validity_labels(single, cvae, {"hidden": [8]}, [None] * 3, tmp_path, "train", TrainConfig())
+    rows = _validity_labels(single, cvae, [None] * 3, tmp_path, "train", TrainConfig())
     assert [len(r[0]) for r in rows] == [3, 2, 4] and rows[1][0][0, 0] == 15.0
     assert rows[0][0].base is rows[2][0].base and rows[0][2].base is rows[1][2].base
 

@@ -38,11 +38,11 @@ class CVAEConfig:
     patience: int = 6
     seed: int = 0
     manifold_weight: float = 0.0
+    """Weight of the decoded configurations' constraint residual in the loss (our addition,
+    ``manifold_loss.py``; 0: the paper's loss). Applied to posterior and prior decodes."""
     latent_dim: int | None = None
     """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
     closed chain better (README, Shipped models)."""
-    """Weight of the decoded configurations' constraint residual in the loss (our addition,
-    ``manifold_loss.py``; 0: the paper's loss). Applied to posterior and prior decodes."""
 
 
 @dataclass

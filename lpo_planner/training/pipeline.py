@@ -44,7 +44,12 @@ class TrainConfig:
     progress: bool = True
 
 
-def _validity_labels(scenario, cvae, cvae_cfg, scenes: SceneSet, data_dir: Path, kind: str, cfg: TrainConfig):
+def _cvae_config(cvae) -> dict:
+    """The ``build_network`` arguments that rebuild ``cvae`` (hidden sizes, latent size)."""
+    return {"hidden": [layer.out_features for layer in cvae.encoder.layers], "latent_dim": cvae.latent_dim}
+
+
+def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str, cfg: TrainConfig):
     """Labels of every scene, cached in ``data_dir/validity_<kind>.npz`` keyed by the CVAE."""
     with torch.no_grad():
         key = float(sum(p.double().sum() for p in cvae.parameters()))
@@ -57,7 +62,7 @@ def _validity_labels(scenario, cvae, cvae_cfg, scenes: SceneSet, data_dir: Path,
                 # would keep that whole copy alive (2000 scenes: tens of GB)
                 z, c, valid = f["z"], f["c"], f["valid"]
                 return [(z[a:b], c[a:b], valid[a:b]) for a, b in zip(offs[:-1], offs[1:])]
-    labels = validity_labels_for_scenes(scenario, cvae, cvae_cfg, scenes.seeds, scenes.boxes, cfg.validity_labels_per_class,
+    labels = validity_labels_for_scenes(scenario, cvae, _cvae_config(cvae), scenes.seeds, scenes.boxes, cfg.validity_labels_per_class,
                                         cfg.workers, desc=f"validity labels ({kind})")
     np.savez_compressed(path, cvae_key=key, counts=np.array([len(l.valid) for l in labels]),
                         z=np.concatenate([l.z for l in labels]), c=np.concatenate([l.c for l in labels]),
@@ -93,16 +98,14 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
     card.setdefault("networks", {})
     q, c = load_manifold(data_dir / "manifold.npz")
     n_hold = max(1, len(q) // 10)  # the CVAE trainer validates on its own split; report on the last 10 %
-    cvae_cfg = {"hidden": list(cfg.cvae.hidden), "latent_dim": cfg.cvae.latent_dim or scenario.latent_dim}
     if "cvae" in only:
         res = train_cvae(scenario, q[:-n_hold], c[:-n_hold], cfg.cvae, device, cfg.progress)
         cvae = res.net.cpu()
-        save_network(out_dir, "cvae", scenario, cvae, cvae_cfg)
+        save_network(out_dir, "cvae", scenario, cvae, _cvae_config(cvae))
         card["networks"]["cvae"] = {"config": asdict(cfg.cvae), "steps": res.steps, "best_val_loss": res.best_val_loss,
                                     "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in cvae.parameters())}
     else:
         cvae = load_network(out_dir, "cvae", scenario)
-        cvae_cfg = {"hidden": [layer.out_features for layer in cvae.encoder.layers], "latent_dim": cvae.latent_dim}
     card["networks"].setdefault("cvae", {})["held_out"] = evaluate_cvae(scenario, cvae, q[-n_hold:], c[-n_hold:])
     train_scenes = test_scenes = None
     if "validity" in only or "distance" in only:
@@ -117,8 +120,8 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
         frozen = copy.deepcopy(cvae).to(device).eval().requires_grad_(False)
         net.attach_cvae(frozen)
         if kind == "validity":
-            train_rows = _validity_labels(scenario, cvae, cvae_cfg, train_scenes, data_dir, "train", cfg)
-            test_rows = _validity_labels(scenario, cvae, cvae_cfg, test_scenes, data_dir, "test", cfg)
+            train_rows = _validity_labels(scenario, cvae, train_scenes, data_dir, "train", cfg)
+            test_rows = _validity_labels(scenario, cvae, test_scenes, data_dir, "test", cfg)
             train_data, test_data = _samples(train_scenes.occupancy, train_rows), _samples(test_scenes.occupancy, test_rows)
             res = train_scene_net(net, train_data, validity_loss, validity_val_metric, sc, f"validity {scenario.name}", cfg.progress)
             logits = torch.cat(predict(res.net, test_data)).numpy()
@@ -159,9 +162,7 @@ def evaluate_shipped(scenario: Scenario, model_dir: Path, data_dir: Path | None 
         q, c = load_manifold(data_dir / "manifold.npz")
         scenes = load_scene_set(data_dir, "test", n_scenes)
         cfg = TrainConfig(workers=workers, progress=False)
-        cvae_cfg = {"hidden": [layer.out_features for layer in models.cvae.encoder.layers],
-                    "latent_dim": models.cvae.latent_dim}
-        rows = _validity_labels(scenario, models.cvae, cvae_cfg, scenes, Path(tmp), "test", cfg)
+        rows = _validity_labels(scenario, models.cvae, scenes, Path(tmp), "test", cfg)
         logits = torch.cat(predict(models.validity, _samples(scenes.occupancy, rows))).numpy()
         return {
             "scenario": scenario.name,
