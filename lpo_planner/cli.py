@@ -193,6 +193,12 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.paper_heads:
         cfg.validity.decoded_input = cfg.distance.decoded_input = False
+    if args.validity_newton_steps is not None:
+        if args.validity_newton_steps < 0:
+            raise ValueError(f"--validity-newton-steps must be >= 0, got {args.validity_newton_steps}")
+        if args.validity_newton_steps and args.paper_heads:
+            raise ValueError("--validity-newton-steps needs the D(z, c) heads (drop --paper-heads)")
+        cfg.validity.newton_steps = args.validity_newton_steps
     if args.cvae_steps is not None:
         cfg.cvae.warmup_steps = min(cfg.cvae.warmup_steps, args.cvae_steps // 3)
     only = tuple(args.only) if args.only else NETWORKS
@@ -346,6 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")
     p.add_argument("--paper-heads", action="store_true",
                    help="validity/distance heads on (z, c, grid features) only, as the paper (default: also D(z, c))")
+    p.add_argument("--validity-newton-steps", type=int,
+                   help="the validity head also takes the iterate after this many Newton steps of the "
+                        "projection from D(z, c) (default 0: none; our addition)")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads (default 1: on a busy 2-core machine more threads run several times slower)")
     p.set_defaults(func=cmd_train)

@@ -190,6 +190,79 @@ def test_numpy_validity_head_matches_torch(dual, decoded):
     assert np.allclose(got, want, atol=1e-4)
 
 
+def test_a_newton_validity_head_sees_the_projection_iterate_in_torch_numpy_and_on_disk(tmp_path, dual):
+    """A validity head with newton_steps takes the iterate after those Newton steps from
+    D(z, c): computed by the head, passed precomputed, or by the planner's numpy copy, the
+    logits agree; the setting survives save/load; and the input matters (changing the iterate
+    changes the logit)."""
+    from lpo_planner.constraints import newton_iterates
+    from lpo_planner.networks.bundle import load_models, save_network
+    from lpo_planner.planning.latent_models import NumpyHead
+
+    cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
+    cfg = {"hidden": [16, 16], "decoded_input": dual.robot.nq, "newton_steps": 1}
+    net = build_network("validity", dual, **cfg).eval()
+    net.attach_cvae(cvae)
+    c = torch.tensor([[0.32, 0.07, 0.55]])
+    z = torch.randn(6, 8, generator=torch.Generator().manual_seed(3))
+    with pytest.raises(RuntimeError, match="attach_constraint"):
+        net.head_forward(net.encode(torch.zeros(1, 32, 32, 32))[0], z, c.expand(6, -1))
+    net.attach_constraint(dual.constraint)
+    grid = torch.rand(1, 32, 32, 32, generator=torch.Generator().manual_seed(4))
+    feats = net.encode(grid)[0]
+    with torch.no_grad():
+        q_hat = cvae.decode(z, c.expand(6, -1)).double().numpy()
+        q_1 = newton_iterates(dual.constraint, q_hat, c[0].double().numpy(), 1)
+        own = net.head_forward(feats, z, c.expand(6, -1)).double().numpy()
+        given = net.head_forward(feats, z, c.expand(6, -1), torch.as_tensor(q_1, dtype=torch.float32)).double().numpy()
+        moved = net.head_forward(feats, z, c.expand(6, -1), torch.as_tensor(q_hat, dtype=torch.float32)).double().numpy()
+    assert np.allclose(own, given, atol=1e-5)
+    assert not np.allclose(own, moved, atol=1e-3)  # the iterate is an input, not ignored
+    assert np.abs(q_1 - q_hat).max() > 1e-3  # one step moved the decodes
+    assert np.allclose(NumpyHead(net, feats, c, cvae).logit(z.double().numpy()), own, atol=1e-4)
+    save_network(tmp_path, "cvae", dual, cvae, {"hidden": [32, 32]})
+    save_network(tmp_path, "validity", dual, net, cfg)
+    loaded = load_models(tmp_path, dual, require=("cvae", "validity"))
+    assert loaded.validity.newton_steps == 1
+    with torch.no_grad():
+        again = loaded.validity.head_forward(loaded.validity.encode(grid)[0], z, c.expand(6, -1)).double().numpy()
+    assert np.allclose(again, own, atol=1e-5)
+    with pytest.raises(ValueError, match="newton_steps"):
+        build_network("validity", dual, hidden=(16,), decoded_input=0, newton_steps=1)
+
+
+def test_a_newton_validity_head_works_without_a_condition(single):
+    """The single arm has no condition (c of size 0): the head still finds its iterates, in
+    torch (scene-batched shapes) and in the planner's numpy copy."""
+    from lpo_planner.planning.latent_models import NumpyHead
+
+    cvae = build_network("cvae", single, hidden=(32, 32)).eval().requires_grad_(False)
+    net = build_network("validity", single, hidden=(16, 16), decoded_input=single.robot.nq, newton_steps=2).eval()
+    net.attach_cvae(cvae)
+    net.attach_constraint(single.constraint)
+    grid = torch.rand(2, 32, 32, 32, generator=torch.Generator().manual_seed(5))
+    z = torch.randn(2, 5, 5, generator=torch.Generator().manual_seed(6))
+    with torch.no_grad():
+        batched = net(grid, z, torch.zeros(2, 5, 0))
+        feats = net.encode(grid[:1])[0]
+    assert batched.shape == (2, 5) and torch.isfinite(batched).all()
+    got = NumpyHead(net, feats, torch.zeros(1, 0), cvae).logit(z[0].double().numpy())
+    assert np.allclose(got, batched[0].double().numpy(), atol=1e-4)
+
+
+def test_scene_batches_keep_each_sample_with_its_newton_iterate():
+    """Training batches and subsets pick a sample's precomputed iterate with its z and label."""
+    from lpo_planner.training.scene_nets import _batch
+
+    z = [torch.arange(20.0).reshape(10, 2) + 100 * s for s in range(3)]
+    q = [zi[:, :1].repeat(1, 4) * 2 for zi in z]  # iterate = 2 z_0, so rows can be matched
+    data = SceneSamples(torch.zeros(3, 32, 32, 32), z, [torch.zeros(10, 0)] * 3, [zi[:, 0] for zi in z], q).subset([2, 0])
+    grids, zb, _, yb, qb = _batch(data, np.array([1, 0]), 7, np.random.default_rng(0))
+    assert qb.shape == (2, 7, 4)
+    assert torch.equal(qb[..., 0], 2 * zb[..., 0]) and torch.equal(yb, zb[..., 0])
+    assert zb[1].min() >= 200  # subset index 0 is scene 2
+
+
 @pytest.mark.parametrize("decoded", [False, True])
 def test_numpy_distance_gradient_encoder_and_decoder_match_torch(dual, decoded):
     """The planner's hand-written backward pass gives torch's d_min and grad_z P (through the

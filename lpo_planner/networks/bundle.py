@@ -32,7 +32,7 @@ class ModelError(ValueError):
 def build_network(kind: str, scenario: Scenario, latent_dim: int | None = None, **config) -> nn.Module:
     """A fresh network of ``kind`` ("cvae", "validity", "distance") sized for ``scenario``;
     ``latent_dim`` is the size of z (None: the scenario's n - l, the paper's choice), ``config``
-    overrides architecture options (hidden, features, encoder, decoded_input)."""
+    overrides architecture options (hidden, features, encoder, decoded_input, newton_steps)."""
     con = scenario.constraint
     dz = scenario.latent_dim if latent_dim is None else int(latent_dim)
     if dz < 1:
@@ -127,4 +127,5 @@ def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("c
             raise ModelError(f"{folder / NETWORK_FILES[kind]}: latent_dim is {nets[kind].latent_dim}, but "
                              f"{NETWORK_FILES['cvae']} has {nets['cvae'].latent_dim} (train them together)")
         nets[kind].attach_cvae(nets["cvae"])
+        nets[kind].attach_constraint(scenario.constraint)
     return ScenarioModels(scenario.name, nets["cvae"], nets.get("validity"), nets.get("distance"), card)

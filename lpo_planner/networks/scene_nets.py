@@ -12,13 +12,22 @@ D(z, c), scaled to [-1, 1]: the network is then a function of z as the paper's, 
 re-learn the decoder, which measurably helps (README, Shipped models). Such a head needs its
 scenario's CVAE: ``attach_cvae`` (``bundle.load_models`` does it); the CVAE is not part of the
 head's weights, and gradients with respect to z flow through the decoder.
+
+With ``newton_steps`` k > 0 (validity heads only; our addition) the head also sees where the
+projection is heading: the iterate after k Newton steps of paper eq. (1) from D(z, c), scaled
+like D(z, c). The label describes the projected configuration, and on the dual arm an exact
+check of D(z, c) agrees with it in only 64 % of the samples, of the one-step iterate in 80 %
+(benchmarks/validity_labels/). The iterate comes from numpy (``constraints.newton_iterates``,
+``attach_constraint``), so it carries no gradient; training passes it precomputed.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
+from ..constraints import newton_iterates
 from .grid_encoders import make_grid_encoder, sdf_input
 from .layers import Normalizer
 
@@ -41,21 +50,49 @@ class SceneHead(nn.Module):
     """
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int, encoder: str,
-                 hidden: tuple[int, ...], activation: type[nn.Module], decoded_input: int = 0) -> None:
+                 hidden: tuple[int, ...], activation: type[nn.Module], decoded_input: int = 0,
+                 newton_steps: int = 0) -> None:
         super().__init__()
         self.latent_dim, self.cond_dim = latent_dim, cond_dim
         self.decoded_input = int(decoded_input)
         """Size of the decoded configuration the head also takes (nq), 0: none (the paper's)."""
+        self.newton_steps = int(newton_steps)
+        """Newton steps from D(z, c) to the iterate the head also takes, 0: none."""
+        if self.newton_steps < 0 or (self.newton_steps and not self.decoded_input):
+            raise ValueError(f"newton_steps must be >= 0 and needs decoded_input, got {newton_steps} "
+                             f"with decoded_input {decoded_input}")
         self.c_norm = Normalizer(c_lower, c_upper) if cond_dim else None
         self.encoder = make_grid_encoder(encoder, features)
-        self.head = _mlp([latent_dim + cond_dim + features + self.decoded_input, *hidden, 1], activation)
+        q_inputs = self.decoded_input * (2 if self.newton_steps else 1)
+        self.head = _mlp([latent_dim + cond_dim + features + q_inputs, *hidden, 1], activation)
         self._cvae: list = []  # a plain list: the CVAE is not a submodule (not in this head's weights)
+        self._constraint: list = []
 
     def attach_cvae(self, cvae) -> None:
         """Give a ``decoded_input`` head its scenario's CVAE (frozen by the caller)."""
         if self.decoded_input and cvae.nq != self.decoded_input:
             raise ValueError(f"this head takes {self.decoded_input} decoded joints, the CVAE gives {cvae.nq}")
         self._cvae[:] = [cvae]
+
+    def attach_constraint(self, constraint) -> None:
+        """Give a ``newton_steps`` head its scenario's constraint (for ``newton_iterates``)."""
+        self._constraint[:] = [constraint]
+
+    def newton_iterates(self, q_hat: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """The iterates after ``newton_steps`` Newton steps from decodes q_hat (n, nq), radians,
+        with conditions c (n, l) or (l,); (n, nq)."""
+        if not self._constraint:
+            raise RuntimeError("this head takes Newton iterates: attach_constraint(constraint) first")
+        return newton_iterates(self._constraint[0], q_hat, c, self.newton_steps)
+
+    def newton_input(self, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        """``newton_iterates`` of D(z, c) as a tensor of z's shape with nq last; no gradient."""
+        with torch.no_grad():
+            q_hat = self._cvae[0].decode(z, c).double().cpu().numpy()
+        flat_q = q_hat.reshape(-1, q_hat.shape[-1])
+        flat_c = c.detach().double().cpu().numpy().reshape(len(flat_q), c.shape[-1]) if c.shape[-1] else None
+        q_k = self.newton_iterates(flat_q, flat_c)
+        return torch.as_tensor(q_k.reshape(q_hat.shape), dtype=z.dtype, device=z.device)
 
     def encode(self, grid: torch.Tensor) -> torch.Tensor:
         """(S, 32, 32, 32) grids -> (S, features)."""
@@ -64,8 +101,11 @@ class SceneHead(nn.Module):
     def prepare(self, grid: torch.Tensor) -> torch.Tensor:
         return grid
 
-    def head_forward(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        """features (S, F) or (F,), z (S, N, dz) or (N, dz), c likewise -> (S, N) or (N,)."""
+    def head_forward(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor,
+                     q_newton: torch.Tensor | None = None) -> torch.Tensor:
+        """features (S, F) or (F,), z (S, N, dz) or (N, dz), c likewise -> (S, N) or (N,).
+        ``q_newton``: a ``newton_steps`` head's iterates (z's shape, nq last, radians), when
+        precomputed; else ``newton_input`` computes them."""
         parts = [z, self.c_norm(c) if self.c_norm is not None else c,
                  features.unsqueeze(-2).expand(*z.shape[:-1], features.shape[-1])]
         if self.decoded_input:
@@ -73,18 +113,22 @@ class SceneHead(nn.Module):
                 raise RuntimeError("this head takes the decoded configuration: attach_cvae(cvae) first")
             cvae = self._cvae[0]
             parts.append(cvae.q_norm(cvae.decode(z, c)))
+            if self.newton_steps:
+                parts.append(cvae.q_norm(self.newton_input(z, c) if q_newton is None else q_newton))
         return self.head(torch.cat(parts, dim=-1)).squeeze(-1)
 
-    def forward(self, grid: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        return self.head_forward(self.encode(grid), z, c)
+    def forward(self, grid: torch.Tensor, z: torch.Tensor, c: torch.Tensor,
+                q_newton: torch.Tensor | None = None) -> torch.Tensor:
+        return self.head_forward(self.encode(grid), z, c, q_newton)
 
 
 class ValidityNet(SceneHead):
     """Outputs logits; ``probability`` applies the sigmoid. Input grid: occupancy (0/1)."""
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int = 4, encoder: str = "conv",
-                 hidden: tuple[int, ...] = (256, 256, 256), decoded_input: int = 0) -> None:
-        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.LeakyReLU, decoded_input)
+                 hidden: tuple[int, ...] = (256, 256, 256), decoded_input: int = 0, newton_steps: int = 0) -> None:
+        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.LeakyReLU, decoded_input,
+                         newton_steps)
 
     def probability(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.head_forward(features, z, c))

@@ -8,7 +8,8 @@ float32, because a torch call on one sample costs ~0.3-1 ms of overhead for thes
 
 * ``NumpyEncoder``, ``NumpyDecoder``: the CVAE's encoder mean and decoder, the condition folded
   into every layer's bias;
-* ``NumpyHead``: the validity head (and, with its decoded input, the decoder);
+* ``NumpyHead``: the validity head (and, with its decoded input, the decoder; with its Newton
+  input, those Newton steps in numpy);
 * ``NumpyDistanceGradient``: the distance head's value and its gradient with respect to z,
   back-propagated by hand through the head (ReLU) and, for a head that takes the decoded
   configuration, through the decoder (LeakyReLU).
@@ -116,21 +117,31 @@ class _FoldedHead:
         cn = net.c_norm(c[0]) if net.c_norm is not None else c[0]
         const = torch.cat([cn, features]).detach().double().numpy()
         w0 = layers[0].weight.detach().double().numpy()
-        k = dz + len(const)
+        k, nq = dz + len(const), net.decoded_input
         self.decoder = NumpyDecoder(cvae, c) if net.decoded_input else None
-        self.w_q = _f32(w0[:, k:].T) if net.decoded_input else None
+        self.w_q = _f32(w0[:, k:k + nq].T) if net.decoded_input else None
+        self.w_newton = _f32(w0[:, k + nq:].T) if getattr(net, "newton_steps", 0) else None
+        self._net, self._c = net, c[0].detach().double().numpy()
         self.w = [_f32(w0[:, :dz].T)] + [_f32(l.weight.detach().double().numpy().T) for l in layers[1:]]
         self.b = [_f32(layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const)] + [
             _f32(l.bias.detach().double().numpy()) for l in layers[1:]]
 
 
 class NumpyHead(_FoldedHead):
-    """The validity head: z (n, dz) -> logits (n,)."""
+    """The validity head: z (n, dz) -> logits (n,); a ``newton_steps`` head also runs those
+    Newton steps from each decode (``constraints.newton_iterates``, ~60 us per sample and step)."""
 
     def logit(self, z: np.ndarray) -> np.ndarray:
         """z (n, dz) -> logits (n,), float64."""
         h = np.asarray(z, dtype=np.float32)
-        extra = self.decoder(h) @ self.w_q if self.decoder is not None else None
+        extra = None
+        if self.decoder is not None:
+            scaled = self.decoder(h)
+            extra = scaled @ self.w_q
+            if self.w_newton is not None:
+                d = self.decoder
+                q_k = self._net.newton_iterates(scaled.astype(np.float64) * d.half_range + d.centre, self._c)
+                extra = extra + _f32((q_k - d.centre) / d.half_range) @ self.w_newton
         return _leaky_mlp(h, self.w, self.b, self.slope, extra)[:, 0].astype(np.float64)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from ..bench.timing import machine_description
 from ..data.generate import code_version, load_manifold
@@ -70,9 +71,17 @@ def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str
     return [(l.z, l.c, l.valid) for l in labels]
 
 
-def _samples(grids: np.ndarray, rows) -> SceneSamples:
+def _samples(grids: np.ndarray, rows, newton_head=None) -> SceneSamples:
+    """Rows (z, c, y) per scene as tensors; with ``newton_head`` (a validity head with
+    ``newton_steps``) also its Newton iterates of each D(z, c), computed once here."""
     f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
-    return SceneSamples(f(grids), [f(r[0]) for r in rows], [f(r[1]) for r in rows], [f(r[2]) for r in rows])
+    z, c = [f(r[0]) for r in rows], [f(r[1]) for r in rows]
+    q_newton = None
+    if newton_head is not None:
+        bar = tqdm(zip(z, c), total=len(z), desc=f"{newton_head.newton_steps} Newton steps", unit="scene",
+                   disable=len(z) < 50)
+        q_newton = [newton_head.newton_input(zi, ci) for zi, ci in bar]
+    return SceneSamples(f(grids), z, c, [f(r[2]) for r in rows], q_newton)
 
 
 def _distance_rows(cvae, scenes: SceneSet):
@@ -116,13 +125,19 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
         sc = cfg.validity if kind == "validity" else cfg.distance
         net_cfg = {"features": sc.features, "encoder": sc.encoder, "hidden": list(sc.hidden),
                    "decoded_input": scenario.robot.nq if sc.decoded_input else 0}
+        if kind == "validity" and sc.newton_steps:
+            net_cfg["newton_steps"] = sc.newton_steps
+        elif sc.newton_steps:
+            raise ValueError("newton_steps is for validity networks only (the distance gradient must flow)")
         net = build_network(kind, scenario, latent_dim=cvae.latent_dim, **net_cfg).to(device)
         frozen = copy.deepcopy(cvae).to(device).eval().requires_grad_(False)
         net.attach_cvae(frozen)
+        net.attach_constraint(scenario.constraint)
         if kind == "validity":
             train_rows = _validity_labels(scenario, cvae, train_scenes, data_dir, "train", cfg)
             test_rows = _validity_labels(scenario, cvae, test_scenes, data_dir, "test", cfg)
-            train_data, test_data = _samples(train_scenes.occupancy, train_rows), _samples(test_scenes.occupancy, test_rows)
+            train_data = _samples(train_scenes.occupancy, train_rows, net if sc.newton_steps else None)
+            test_data = _samples(test_scenes.occupancy, test_rows, net if sc.newton_steps else None)
             res = train_scene_net(net, train_data, validity_loss, validity_val_metric, sc, f"validity {scenario.name}", cfg.progress)
             logits = torch.cat(predict(res.net, test_data)).numpy()
             metrics = evaluate_validity(logits, torch.cat(test_data.y).numpy() > 0.5)

@@ -27,6 +27,9 @@ class SceneNetConfig:
     decoded_input: bool = True
     """The head also takes the decoded configuration D(z, c) (``networks.scene_nets``); False:
     the paper's head on (z, c, features) only."""
+    newton_steps: int = 0
+    """Validity heads: Newton steps from D(z, c) to the iterate the head also takes
+    (``networks.scene_nets``); 0: none."""
     features: int = 16
     hidden: tuple[int, ...] = (512, 512, 512)
     steps: int = 4000
@@ -43,19 +46,23 @@ class SceneNetConfig:
 @dataclass
 class SceneSamples:
     """Labelled samples grouped by scene: grids (S, 32, 32, 32) and per scene z (n, dz),
-    c (n, l), y (n,) (d_min in metres, or 1/0 validity)."""
+    c (n, l), y (n,) (d_min in metres, or 1/0 validity), and for a ``newton_steps`` head the
+    precomputed Newton iterates (n, nq), radians."""
 
     grids: torch.Tensor
     z: list[torch.Tensor]
     c: list[torch.Tensor]
     y: list[torch.Tensor]
+    q_newton: list[torch.Tensor] | None = None
 
     def __len__(self) -> int:
         return self.grids.shape[0]
 
     def subset(self, idx) -> "SceneSamples":
         idx = list(idx)
-        return SceneSamples(self.grids[idx], [self.z[i] for i in idx], [self.c[i] for i in idx], [self.y[i] for i in idx])
+        pick = lambda rows: [rows[i] for i in idx]
+        return SceneSamples(self.grids[idx], pick(self.z), pick(self.c), pick(self.y),
+                            pick(self.q_newton) if self.q_newton is not None else None)
 
 
 @dataclass
@@ -68,14 +75,17 @@ class SceneNetTrainResult:
 
 
 def _batch(data: SceneSamples, scenes: np.ndarray, per_scene: int, rng: np.random.Generator):
-    zs, cs, ys = [], [], []
+    zs, cs, ys, qs = [], [], [], []
     for s in scenes:
         n = len(data.y[s])
         pick = torch.as_tensor(rng.choice(n, per_scene, replace=n < per_scene))
         zs.append(data.z[s][pick])
         cs.append(data.c[s][pick])
         ys.append(data.y[s][pick])
-    return data.grids[torch.as_tensor(scenes)], torch.stack(zs), torch.stack(cs), torch.stack(ys)
+        if data.q_newton is not None:
+            qs.append(data.q_newton[s][pick])
+    q_newton = torch.stack(qs) if qs else None
+    return data.grids[torch.as_tensor(scenes)], torch.stack(zs), torch.stack(cs), torch.stack(ys), q_newton
 
 
 def predict(net, data: SceneSamples, chunk: int = 32) -> list[torch.Tensor]:
@@ -87,7 +97,8 @@ def predict(net, data: SceneSamples, chunk: int = 32) -> list[torch.Tensor]:
             feats = net.encode(data.grids[start : start + chunk])
             for k, f in enumerate(feats):
                 i = start + k
-                out.append(net.head_forward(f, data.z[i], data.c[i]))
+                out.append(net.head_forward(f, data.z[i], data.c[i],
+                                            data.q_newton[i] if data.q_newton is not None else None))
     return out
 
 
@@ -109,8 +120,8 @@ def train_scene_net(net: nn.Module, data: SceneSamples, loss_fn, val_metric, cfg
     for step in bar:
         net.train()
         scenes = rng.choice(len(train), min(cfg.scenes_per_batch, len(train)), replace=False)
-        grids, z, c, y = _batch(train, scenes, cfg.samples_per_scene, rng)
-        loss = loss_fn(net(grids, z, c), y)
+        grids, z, c, y, q_newton = _batch(train, scenes, cfg.samples_per_scene, rng)
+        loss = loss_fn(net(grids, z, c, q_newton), y)
         opt.zero_grad()
         loss.backward()
         opt.step()
