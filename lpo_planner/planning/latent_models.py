@@ -120,7 +120,7 @@ class _FoldedHead:
         k, nq = dz + len(const), net.decoded_input
         self.decoder = NumpyDecoder(cvae, c) if net.decoded_input else None
         self.w_q = _f32(w0[:, k:k + nq].T) if net.decoded_input else None
-        self.w_newton = _f32(w0[:, k + nq:].T) if getattr(net, "newton_steps", 0) else None
+        self.w_newton = _f32(w0[:, k + nq:].T) if net.newton_steps else None
         self._net, self._c = net, c[0].detach().double().numpy()
         self.w = [_f32(w0[:, :dz].T)] + [_f32(l.weight.detach().double().numpy().T) for l in layers[1:]]
         self.b = [_f32(layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const)] + [

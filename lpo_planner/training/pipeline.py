@@ -71,7 +71,7 @@ def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str
     return [(l.z, l.c, l.valid) for l in labels]
 
 
-def _samples(grids: np.ndarray, rows, newton_head=None) -> SceneSamples:
+def _samples(grids: np.ndarray, rows, newton_head=None, progress: bool = False) -> SceneSamples:
     """Rows (z, c, y) per scene as tensors; with ``newton_head`` (a validity head with
     ``newton_steps``) also its Newton iterates of each D(z, c), computed once here."""
     f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
@@ -79,7 +79,7 @@ def _samples(grids: np.ndarray, rows, newton_head=None) -> SceneSamples:
     q_newton = None
     if newton_head is not None:
         bar = tqdm(zip(z, c), total=len(z), desc=f"{newton_head.newton_steps} Newton steps", unit="scene",
-                   disable=len(z) < 50)
+                   disable=not progress)
         q_newton = [newton_head.newton_input(zi, ci) for zi, ci in bar]
     return SceneSamples(f(grids), z, c, [f(r[2]) for r in rows], q_newton)
 
@@ -136,8 +136,9 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
         if kind == "validity":
             train_rows = _validity_labels(scenario, cvae, train_scenes, data_dir, "train", cfg)
             test_rows = _validity_labels(scenario, cvae, test_scenes, data_dir, "test", cfg)
-            train_data = _samples(train_scenes.occupancy, train_rows, net if sc.newton_steps else None)
-            test_data = _samples(test_scenes.occupancy, test_rows, net if sc.newton_steps else None)
+            newton_head = net if sc.newton_steps else None
+            train_data = _samples(train_scenes.occupancy, train_rows, newton_head, cfg.progress)
+            test_data = _samples(test_scenes.occupancy, test_rows, newton_head, cfg.progress)
             res = train_scene_net(net, train_data, validity_loss, validity_val_metric, sc, f"validity {scenario.name}", cfg.progress)
             logits = torch.cat(predict(res.net, test_data)).numpy()
             metrics = evaluate_validity(logits, torch.cat(test_data.y).numpy() > 0.5)
