@@ -121,7 +121,6 @@ class _FoldedHead:
         self.decoder = NumpyDecoder(cvae, c) if net.decoded_input else None
         self.w_q = _f32(w0[:, k:k + nq].T) if net.decoded_input else None
         self.w_newton = _f32(w0[:, k + nq:].T) if net.newton_steps else None
-        self._net, self._c = net, c[0].detach().double().numpy()
         self.w = [_f32(w0[:, :dz].T)] + [_f32(l.weight.detach().double().numpy().T) for l in layers[1:]]
         self.b = [_f32(layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const)] + [
             _f32(l.bias.detach().double().numpy()) for l in layers[1:]]
@@ -130,6 +129,10 @@ class _FoldedHead:
 class NumpyHead(_FoldedHead):
     """The validity head: z (n, dz) -> logits (n,); a ``newton_steps`` head also runs those
     Newton steps from each decode (``constraints.newton_iterates``, ~60 us per sample and step)."""
+
+    def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None) -> None:
+        super().__init__(net, features, c, cvae)
+        self._net, self._c = net, c[0].detach().double().numpy()
 
     def logit(self, z: np.ndarray) -> np.ndarray:
         """z (n, dz) -> logits (n,), float64."""
