@@ -372,6 +372,32 @@ def test_sigterm_stops_the_node_cleanly(fresh_node):
     assert code == 0, proc.log()
 
 
+class _RacingExecutor:
+    """spin_once fails as rclpy's does when a signal shut the context after the ok() check."""
+
+    def __init__(self, state: dict, fail_while_ok: bool = False):
+        self.state, self.fail_while_ok, self.calls = state, fail_while_ok, 0
+
+    def spin_once(self, timeout_sec):
+        self.calls += 1
+        if self.calls == 3:
+            if not self.fail_while_ok:
+                self.state["ok"] = False  # the SIGTERM handler ran rclpy.shutdown()
+            raise RuntimeError("failed to initialize wait set: the given context is not valid")
+
+
+def test_a_shutdown_racing_the_wait_set_ends_the_spin_and_other_errors_propagate():
+    from lpo_planner.ros.node import spin_until_shutdown
+
+    state = {"ok": True}
+    executor = _RacingExecutor(state)
+    spin_until_shutdown(executor, ok=lambda: state["ok"])
+    assert executor.calls == 3
+    state = {"ok": True}
+    with pytest.raises(RuntimeError, match="context is not valid"):
+        spin_until_shutdown(_RacingExecutor(state, fail_while_ok=True), ok=lambda: state["ok"])
+
+
 def _fill(msg, values: dict):
     """Set message fields from a dict, as ros2 service call does (rosidl_runtime_py is not on PyPI)."""
     for key, value in values.items():

@@ -27,6 +27,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -270,6 +271,23 @@ SPIN_PERIOD_S = 0.5
 """Longest wait of the node's executor between checks for a shutdown (SIGINT / SIGTERM)."""
 
 
+def spin_until_shutdown(executor, ok: Callable[[], bool] = rclpy.ok) -> None:
+    """Spin ``executor`` until ``ok()`` turns false (rclpy's SIGINT / SIGTERM handler shuts the context).
+
+    A signal landing between the ``ok()`` check and the executor building its wait set makes
+    the latter raise RCLError ("the given context is not valid"): that is a shutdown, not a
+    crash. Any error while the context is still valid propagates.
+    """
+    while ok():
+        try:
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception:
+            if ok():
+                raise
+
+
 def main(args: list[str] | None = None) -> int:
     """Console script ``lpo_planner_node``: run until SIGINT / SIGTERM; exit 2 when it cannot start."""
     # kill -USR1 <pid> prints every thread's stack to stderr (for a node that seems stuck)
@@ -289,8 +307,7 @@ def main(args: list[str] | None = None) -> int:
             # down from its signal handler, and once (in a full test run) the blocked wait was
             # not woken and the node hung until SIGKILL; the loop sees the shutdown within
             # SPIN_PERIOD_S either way
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+            spin_until_shutdown(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
