@@ -20,6 +20,7 @@ The projection is passed in as a callable, so this module knows nothing of the c
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -88,6 +89,7 @@ def motion_valid(
     delta_rad: float = GEODESIC_STEP_RAD,
     lam: float = GEODESIC_MAX_STEP_RATIO,
     max_steps: int | None = None,
+    deadline_s: float | None = None,
 ) -> GeodesicResult:
     """Check the edge from ``q_a`` to ``q_b`` by a discrete geodesic (see the module docstring).
 
@@ -101,6 +103,8 @@ def motion_valid(
         lam: Largest allowed step as a multiple of ``delta_rad`` (reference 5).
         max_steps: Cap on projected steps (default ``10 * ||q_b - q_a|| / delta + 10``): the
             distance must shrink every step but could shrink arbitrarily slowly.
+        deadline_s: ``time.perf_counter()`` value past which the check gives up (an edge of a
+            planner that ran out of time; one edge can be hundreds of steps), None: never.
 
     Returns:
         A ``GeodesicResult``. Raises ValueError on bad shapes, NaN or non-positive steps.
@@ -123,6 +127,8 @@ def motion_valid(
     waypoints = [q_a]
     q = q_a
     for step in range(1, max_steps + 1):
+        if deadline_s is not None and step % 8 == 0 and time.perf_counter() >= deadline_s:
+            return GeodesicResult(False, np.array(waypoints), f"time limit reached at step {step}")
         if dist <= delta_rad:
             if not checker.is_valid(q_b):
                 return GeodesicResult(False, np.array(waypoints), f"goal q_b is invalid (step {step})")

@@ -1,5 +1,7 @@
 """Tests of lpo_planner.collision (exact collision checking) and lpo_planner.geodesic (edge check)."""
 
+import time
+
 import coal
 import numpy as np
 import pinocchio as pin
@@ -280,6 +282,16 @@ def test_geodesic_rejects_jumps_backward_steps_and_failed_projections(panda, sin
     failed = motion_valid(single, lambda q: (q, False), q_a, q_b)
     assert not failed and "projection failed" in failed.reason and len(failed.waypoints) == 1
     assert motion_valid(single, identity, q_a, q_a).valid
+
+
+def test_geodesic_gives_up_past_its_deadline(panda, single):
+    """A 40-step free edge: valid in time, invalid at its 8th step once the deadline has passed."""
+    q_a = ready_configuration(panda)
+    q_b = q_a.copy()
+    q_b[0] += 2.0
+    assert motion_valid(single, identity, q_a, q_b, deadline_s=time.perf_counter() + 60).valid
+    late = motion_valid(single, identity, q_a, q_b, deadline_s=time.perf_counter() - 1)
+    assert not late and "time limit" in late.reason and len(late.waypoints) == 8
 
 
 def test_bad_input_raises_value_error_naming_the_problem(panda, single):

@@ -76,6 +76,23 @@ def test_move_node_z_moves_a_colliding_waypoint_out_of_collision(setup):
     assert ctx.stats.moves_succeeded == 1 and not np.allclose(z_moved, z)
 
 
+def test_moves_and_repairs_stop_at_the_time_limit(setup):
+    """The MoveNodeZ case above and an LPO repair of start -> goal, with the time limit already
+    passed: neither runs a single step (a failed plan could otherwise overrun its limit by the
+    length of one repair, up to 0.3 s in the benchmarks), and the tree is left as it was."""
+    problem, planner = _planner(setup, 0)
+    planner.prepare(problem.condition)
+    tree, end = _straight_latent_chain(planner, problem, 4)
+    late = _context(planner, problem)
+    late.deadline_s = time.perf_counter() - 1.0
+    q_moved, z_moved = planner._move_node_z(tree.z[1], late)
+    assert q_moved is None and np.array_equal(z_moved, tree.z[1]) and late.stats.moves_succeeded == 0
+    nodes, parent = tree.n, tree.parent[end]
+    assert not planner._repair_edge(tree, 0, end, late)
+    assert tree.n == nodes and tree.parent[end] == parent and late.stats.moved_waypoints == 1
+    assert planner._move_node_z(tree.z[1], _context(planner, problem))[0] is not None  # in time it moves
+
+
 def test_lpo_repairs_a_path_that_plain_lcbirrt_replans(setup):
     """A fixed case for the shipped models: problem 26, six latent waypoints on the straight
     line from E(start) to E(goal). New models need a new case: try problems and chain lengths

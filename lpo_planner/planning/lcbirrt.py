@@ -313,7 +313,7 @@ class LCBiRRT(Planner):
     def _edge_result(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> GeodesicResult:
         """The discrete geodesic check of a -> b."""
         o = self.options
-        return motion_valid(ctx.checker, ctx.project, a, b, o.delta_rad, o.lam)
+        return motion_valid(ctx.checker, ctx.project, a, b, o.delta_rad, o.lam, deadline_s=ctx.deadline_s)
 
     def _edge(self, a: np.ndarray, b: np.ndarray, ctx: SearchContext) -> np.ndarray | None:
         """The discrete geodesic a -> b (its waypoints) when valid, else None."""
@@ -333,6 +333,8 @@ class LCBiRRT(Planner):
         if q_ref is not None and self.options.residual_moves:
             offset = q_ref - self._bound.decode(z)[0]
         for _ in range(self.options.n_max):
+            if ctx.expired():  # a move is up to n_max projections: stop at the time limit
+                break
             z = z + self.options.gamma * self._bound.distance_gradient(z)
             q = self._project_checked(self._bound.decode(z)[0] + offset, ctx)
             if q is not None:
@@ -427,6 +429,8 @@ class LCBiRRT(Planner):
             return False
         chain, prev = [], tree.q[i_parent]
         for q_j in points:
+            if ctx.expired():  # a repair is many moves and edge checks: stop at the time limit
+                return False
             # every interpolant is moved, valid or not (Algorithm 2): one gradient step pushes
             # the whole local path away from the obstacle the edge ran into
             q_move, z_move = self._move_node_z(self._bound.encode(q_j)[0], ctx, q_j)
