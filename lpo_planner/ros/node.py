@@ -38,6 +38,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -272,11 +273,11 @@ SPIN_PERIOD_S = 0.5
 
 
 def spin_until_shutdown(executor, ok: Callable[[], bool] = rclpy.ok) -> None:
-    """Spin ``executor`` until ``ok()`` turns false (rclpy's SIGINT / SIGTERM handler shuts the context).
+    """Spin ``executor`` until ``ok()`` turns false (a stop request, or the context shut down).
 
-    A signal landing between the ``ok()`` check and the executor building its wait set makes
-    the latter raise RCLError ("the given context is not valid"): that is a shutdown, not a
-    crash. Any error while the context is still valid propagates.
+    A shutdown of the context landing between the ``ok()`` check and the executor building its
+    wait set makes the latter raise RCLError ("the given context is not valid"): that is a
+    shutdown, not a crash. Any error while ``ok()`` still holds propagates.
     """
     while ok():
         try:
@@ -292,7 +293,13 @@ def main(args: list[str] | None = None) -> int:
     """Console script ``lpo_planner_node``: run until SIGINT / SIGTERM; exit 2 when it cannot start."""
     # kill -USR1 <pid> prints every thread's stack to stderr (for a node that seems stuck)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    rclpy.init(args=args)
+    # SIGINT / SIGTERM only ask the spin loop to stop; the context is shut down here, after the
+    # executor and the node. rclpy's own handlers shut it down from the signal, racing the
+    # executor's wait set: an RCLError, or (about 1 in 5 demo runs) a segmentation fault
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     node = None
     try:
         try:
@@ -303,11 +310,9 @@ def main(args: list[str] | None = None) -> int:
         executor = MultiThreadedExecutor(num_threads=3)
         executor.add_node(node)
         try:
-            # spin_once with a timeout rather than spin(): on SIGTERM rclpy shuts the context
-            # down from its signal handler, and once (in a full test run) the blocked wait was
-            # not woken and the node hung until SIGKILL; the loop sees the shutdown within
-            # SPIN_PERIOD_S either way
-            spin_until_shutdown(executor)
+            # spin_once with a timeout rather than spin(): the loop sees a stop request within
+            # SPIN_PERIOD_S (a blocked wait is not woken by a signal)
+            spin_until_shutdown(executor, ok=lambda: rclpy.ok() and not stop.is_set())
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
