@@ -12,4 +12,5 @@ def test_demo_plans_every_scenario_through_the_node(tmp_path):
     assert run.returncode == 0
     assert run.stdout.count(" success: planning ") == 5
     assert "all plans succeeded and passed the independent check" in run.stdout
+    assert "exit status of the node 0\n" in run.stdout  # SIGINT stops it cleanly (no crash on the way out)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 50_000
