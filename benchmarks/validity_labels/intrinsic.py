@@ -32,7 +32,6 @@ from torch import nn
 
 from lpo_planner.constraints import project
 from lpo_planner.networks.bundle import load_models
-from lpo_planner.networks.layers import Normalizer
 from lpo_planner.scenarios import Scenario, load_scenario
 from lpo_planner.training.scene_data import load_scene_set
 
@@ -139,16 +138,13 @@ def prior(name: str, models_dir: Path, n: int, out: Path) -> None:
     print(f"{name}: {len(valid)} prior samples, intrinsically valid {valid.mean():.1%}; {time.perf_counter() - start:.0f} s")
 
 
-def _inputs(scenario: Scenario, cvae, z: np.ndarray, c: np.ndarray) -> torch.Tensor:
-    """[z, scaled c, scaled D(z, c)] (n, dz + l + nq), in chunks."""
-    q_norm = Normalizer(scenario.robot.lower_rad, scenario.robot.upper_rad)
-    c_norm = Normalizer(scenario.constraint.condition_lower, scenario.constraint.condition_upper) if scenario.condition_dim else None
+def _inputs(cvae, z: np.ndarray, c: np.ndarray) -> torch.Tensor:
+    """[z, scaled c, scaled D(z, c)] (n, dz + l + nq), as the validity head sees them, in chunks."""
     out = []
     for i in range(0, len(z), 50000):
         zi, ci = torch.as_tensor(z[i:i + 50000], dtype=torch.float32), torch.as_tensor(c[i:i + 50000], dtype=torch.float32)
         with torch.no_grad():
-            q = cvae.decode(zi, ci)
-            out.append(torch.cat([zi, c_norm(ci) if c_norm else ci[:, :0], q_norm(q)], 1))
+            out.append(torch.cat([zi, cvae.condition(ci), cvae.q_norm(cvae.decode(zi, ci))], 1))
     return torch.cat(out)
 
 
@@ -158,12 +154,12 @@ def net(name: str, models_dir: Path, prior_file: Path, data_dir: Path, hidden: l
     scenario = load_scenario(name)
     cvae = load_models(models_dir, scenario).cvae.eval()
     samples = np.load(prior_file)
-    x = _inputs(scenario, cvae, samples["z"], samples["c"])
+    x = _inputs(cvae, samples["z"], samples["c"])
     y = torch.as_tensor(samples["valid"].astype(np.float32))
     held = 20000
     labels = np.load(data_dir / "validity_test.npz")
     intrinsic = np.load(data_dir / "intrinsic_test.npy")
-    x_test = _inputs(scenario, cvae, labels["z"], labels["c"])
+    x_test = _inputs(cvae, labels["z"], labels["c"])
     layers: list[nn.Module] = []
     width = x.shape[1]
     for h in hidden:
