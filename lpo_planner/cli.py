@@ -165,8 +165,6 @@ def cmd_train(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     scenario = load_scenario(args.scenario)
     data = Path(args.data) / args.scenario if (Path(args.data) / args.scenario).is_dir() else Path(args.data)
-    if not (data / "manifold.npz").is_file():
-        raise FileNotFoundError(f"{data}: no manifold.npz (run: lpo-planner generate --scenario {args.scenario} --out DIR)")
     cfg = TrainConfig(workers=args.workers, device=args.device)
     cfg.cvae.seed = cfg.validity.seed = cfg.distance.seed = args.seed
     if args.quick:  # a small run: checks the pipeline end to end in minutes
@@ -189,6 +187,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg.cvae.latent_dim = args.cvae_latent
     if args.cvae_manifold_weight is not None:
         cfg.cvae.manifold_weight = args.cvae_manifold_weight
+    if args.cvae_manifold_posterior_only:
+        if not cfg.cvae.manifold_weight:
+            raise ValueError("--cvae-manifold-posterior-only needs --cvae-manifold-weight > 0")
+        cfg.cvae.manifold_prior = False
     if args.encoder is not None:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.paper_heads:
@@ -202,6 +204,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.cvae_steps is not None:
         cfg.cvae.warmup_steps = min(cfg.cvae.warmup_steps, args.cvae_steps // 3)
     only = tuple(args.only) if args.only else NETWORKS
+    # flags first (above), so that a bad flag is named before a missing data set
+    if not (data / "manifold.npz").is_file():
+        raise FileNotFoundError(f"{data}: no manifold.npz (run: lpo-planner generate --scenario {args.scenario} --out DIR)")
     card = train_scenario(scenario, data, Path(args.out), only, cfg)
     print(json.dumps({k: v.get("held_out") for k, v in card["networks"].items()}, indent=2, default=float))
     return 0
@@ -347,6 +352,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cvae-latent", type=int, help="size of z (default: the scenario's n - l, the paper's)")
     p.add_argument("--cvae-manifold-weight", type=float,
                    help="weight of the decodes' constraint residual in the CVAE loss (default 0: the paper's loss)")
+    p.add_argument("--cvae-manifold-posterior-only", action="store_true",
+                   help="apply that residual to posterior decodes only, not to decodes of z ~ N(0, I)")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
     p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
     p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")

@@ -157,6 +157,32 @@ def test_manifold_residual_is_zero_on_the_manifold_and_trains_decodes_towards_it
     assert medians[1] < 0.5 * medians[0], medians
 
 
+def test_manifold_term_leaves_out_prior_decodes_on_request(dual, capsys):
+    """``manifold_prior=False`` (train --cvae-manifold-posterior-only) drops exactly the prior
+    decodes' residual from the CVAE's manifold term, and the CLI refuses it without a weight."""
+    from lpo_planner.cli import main
+    from lpo_planner.problems import load_problem_set
+    from lpo_planner.training.cvae import _manifold_term
+    from lpo_planner.training.manifold_loss import ManifoldResidual
+
+    problems = load_problem_set(dual.name)
+    qt = torch.as_tensor(problems.starts[:16], dtype=torch.float32)
+    ct = torch.as_tensor(problems.conditions[:16], dtype=torch.float32)
+    net = build_network("cvae", dual, hidden=(32, 32)).eval()
+    residual = ManifoldResidual(dual)
+    with torch.no_grad():
+        both = _manifold_term(net, residual, qt, ct, torch.Generator(), prior=True).item()
+        post = _manifold_term(net, residual, qt, ct, torch.Generator(), prior=False).item()
+        gen = torch.Generator().manual_seed(0)
+        mu, _ = net.encode(qt, ct)
+        torch.randn(mu.shape, generator=gen)  # the posterior noise comes first
+        prior_part = residual(net.decode(torch.randn(mu.shape, generator=gen), ct), ct).mean().item()
+    assert prior_part > 0 and both == pytest.approx(post + prior_part, rel=1e-5)
+    assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
+                 "--cvae-manifold-posterior-only"]) == 2
+    assert "--cvae-manifold-posterior-only needs --cvae-manifold-weight" in capsys.readouterr().err
+
+
 def test_tiny_distance_training_lowers_the_error(single):
     # a synthetic, learnable target: d = first latent coordinate scaled by the grid's mean
     gen = torch.Generator().manual_seed(0)

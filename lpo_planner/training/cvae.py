@@ -39,7 +39,10 @@ class CVAEConfig:
     seed: int = 0
     manifold_weight: float = 0.0
     """Weight of the decoded configurations' constraint residual in the loss (our addition,
-    ``manifold_loss.py``; 0: the paper's loss). Applied to posterior and prior decodes."""
+    ``manifold_loss.py``; 0: the paper's loss). Applied to posterior decodes, and to prior
+    decodes unless ``manifold_prior`` is False."""
+    manifold_prior: bool = True
+    """Also apply the residual to decodes of z ~ N(0, I). False: posterior decodes only."""
     latent_dim: int | None = None
     """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
     closed chain better (README, Shipped models)."""
@@ -55,16 +58,19 @@ class CVAETrainResult:
 
 
 def _manifold_term(net: CVAE, residual: ManifoldResidual, q: torch.Tensor, c: torch.Tensor,
-                   generator: torch.Generator | None = None) -> torch.Tensor:
-    """mean r(D(z_post, c), c) + mean r(D(z_prior, c), c) for a batch (z_post reparameterised)."""
+                   generator: torch.Generator | None = None, prior: bool = True) -> torch.Tensor:
+    """mean r(D(z_post, c), c) (+ mean r(D(z_prior, c), c) with ``prior``) for a batch
+    (z_post reparameterised)."""
     if generator is not None:
         generator.manual_seed(0)  # the same validation draws every time
     mu, logvar = net.encode(q, c)
     eps = torch.randn(mu.shape, generator=generator, device=mu.device)
     z_prior = torch.randn(mu.shape, generator=generator, device=mu.device)
     q_post = net.decode(mu + eps * torch.exp(0.5 * logvar), c)
-    q_prior = net.decode(z_prior, c)
-    return residual(q_post.cpu(), c.cpu()).mean() + residual(q_prior.cpu(), c.cpu()).mean()
+    term = residual(q_post.cpu(), c.cpu()).mean()
+    if prior:
+        term = term + residual(net.decode(z_prior, c).cpu(), c.cpu()).mean()
+    return term
 
 
 def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig, device: torch.device,
@@ -91,7 +97,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
         beta = beta_full * min(1.0, step / max(1, cfg.warmup_steps))
         loss, recon, kl = net.loss(qt[idx], ct[idx], beta)
         if residual is not None:
-            loss = loss + cfg.manifold_weight * _manifold_term(net, residual, qt[idx], ct[idx])
+            loss = loss + cfg.manifold_weight * _manifold_term(net, residual, qt[idx], ct[idx], prior=cfg.manifold_prior)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -100,7 +106,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
             with torch.no_grad():
                 vloss, vrec, vkl = net.loss(qt[val], ct[val], beta_full)
                 if residual is not None:
-                    vloss = vloss + cfg.manifold_weight * _manifold_term(net, residual, qt[val], ct[val], val_gen)
+                    vloss = vloss + cfg.manifold_weight * _manifold_term(net, residual, qt[val], ct[val], val_gen,
+                                                                   cfg.manifold_prior)
             net.train()
             bar.set_postfix(val=f"{vloss.item():.4f}", rec=f"{vrec.item():.4f}", kl=f"{vkl.item():.2f}")
             # compare only once beta is at its final value (earlier losses are not comparable)
