@@ -16,9 +16,8 @@ if __name__ == "__main__":
     opts = json.loads(sys.argv[2]); probs = [int(a) for a in sys.argv[3:]]
     sc = load_scenario("panda_dual"); ps = load_problem_set("panda_dual")
     cnt = collections.Counter(); elen = []
-    orig_proj = lcbirrt.LCBiRRT._project_checked
     orig_edge = lcbirrt.LCBiRRT._edge_result
-    def proj(self, q_hat, ctx):
+    def proj(self, q_hat, ctx):  # LCBiRRT._project_checked, counting why a node fails
         q, ok = ctx.project(q_hat)
         if not ok: cnt["node_projection_failed"] += 1; return None
         if not ctx.checker.is_valid(q): cnt["node_collides"] += 1; return None
@@ -36,4 +35,4 @@ if __name__ == "__main__":
         pl = planner_for_problem("lcbirrt_lpo", sc, pr, Path(root) if root else None, fallback_replans=0, **opts)
         r = pl.plan(pr.start, pr.goal, pr.condition, time_limit_s=5, seed=0)
         rp += r.replans; t += r.planning_time_s
-    print(root, opts, dict(cnt), "replans", rp, "time", round(t, 2), "edge max-joint median", np.median(elen), "p90", np.percentile(elen, 90))
+    print(root or "shipped", opts, dict(cnt), "replans", rp, "time", round(t, 2), "edge max-joint median", np.median(elen), "p90", np.percentile(elen, 90))
