@@ -191,6 +191,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         if not cfg.cvae.manifold_weight:
             raise ValueError("--cvae-manifold-posterior-only needs --cvae-manifold-weight > 0")
         cfg.cvae.manifold_prior = False
+    if args.cvae_cycle_weight is not None:
+        if not args.cvae_cycle_weight >= 0:
+            raise ValueError(f"--cvae-cycle-weight must be >= 0, got {args.cvae_cycle_weight}")
+        cfg.cvae.cycle_weight = args.cvae_cycle_weight
     if args.encoder is not None:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.paper_heads:
@@ -354,6 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="weight of the decodes' constraint residual in the CVAE loss (default 0: the paper's loss)")
     p.add_argument("--cvae-manifold-posterior-only", action="store_true",
                    help="apply that residual to posterior decodes only, not to decodes of z ~ N(0, I)")
+    p.add_argument("--cvae-cycle-weight", type=float,
+                   help="weight of the latent cycle term ||E(D(z, c), c) - z||^2 on z ~ N(0, I) (default 0)")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
     p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
     p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")

@@ -345,3 +345,35 @@ def test_a_latent_size_other_than_n_minus_l_round_trips_and_mismatches_are_named
         load_models(tmp_path, dual)
     with pytest.raises(ValueError, match="latent_dim must be >= 1"):
         build_network("cvae", dual, latent_dim=0)
+
+
+def test_cycle_term_maps_prior_draws_back_and_training_lowers_it(dual, capsys):
+    """The latent cycle term is mean ||mu_E(D(z, c), c) - z||^2 on z ~ N(0, I); a tiny CVAE
+    trained with it maps fresh prior draws back closer to themselves than one trained without,
+    and the CLI refuses a negative weight."""
+    from lpo_planner.cli import main
+    from lpo_planner.problems import load_problem_set
+    from lpo_planner.training.cvae import _cycle_term
+
+    problems = load_problem_set(dual.name)
+    q = np.concatenate([problems.starts, problems.goals])
+    c = np.concatenate([problems.conditions, problems.conditions])
+    ct = torch.as_tensor(c, dtype=torch.float32)
+    net = build_network("cvae", dual, hidden=(32, 32)).eval()
+    with torch.no_grad():
+        term = _cycle_term(net, ct, torch.Generator()).item()
+        z = torch.randn((len(c), net.latent_dim), generator=torch.Generator().manual_seed(1))
+        mu, _ = net.encode(net.decode(z, ct), ct)
+    assert term == pytest.approx(((mu - z) ** 2).sum(-1).mean().item(), rel=1e-5)
+
+    errors = []
+    for weight in (0.0, 1.0):
+        cfg = CVAEConfig(hidden=(64, 64), steps=300, batch=64, warmup_steps=100, val_every=100, patience=100,
+                         cycle_weight=weight)
+        net = train_cvae(dual, q, c, cfg, torch.device("cpu"), progress=False).net
+        with torch.no_grad():
+            errors.append(_cycle_term(net, ct, torch.Generator()).item())
+    assert errors[1] < 0.5 * errors[0], errors
+    assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
+                 "--cvae-cycle-weight", "-1"]) == 2
+    assert "--cvae-cycle-weight must be >= 0" in capsys.readouterr().err

@@ -4,7 +4,10 @@ Loss = reconstruction + beta KL; beta = beta_max * z_dim / x_dim, linearly warme
 first ``warmup_steps``; AdamW, lr 1e-3, batch 256. Validation: loss on a held-out 10 % split,
 early stopping on it. With ``manifold_weight`` w > 0 the loss also has
 w * (mean r(D(z_post, c), c) + mean r(D(z_prior, c), c)), r the squared constraint residual of
-``manifold_loss.ManifoldResidual`` (in validation too).
+``manifold_loss.ManifoldResidual`` (in validation too). With ``cycle_weight`` u > 0 it also has
+u * mean ||mu_E(D(z, c), c) - z||^2 over z ~ N(0, I): prior draws must decode to configurations
+the encoder maps back to them, so the decoder cannot gather them in a small part of the
+manifold (what the residual alone does on the closed chain; README, Shipped models).
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ class CVAEConfig:
     decodes unless ``manifold_prior`` is False."""
     manifold_prior: bool = True
     """Also apply the residual to decodes of z ~ N(0, I). False: posterior decodes only."""
+    cycle_weight: float = 0.0
+    """Weight of the latent cycle term (module docstring; our addition, 0: the paper's loss)."""
     latent_dim: int | None = None
     """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
     closed chain better (README, Shipped models)."""
@@ -73,6 +78,15 @@ def _manifold_term(net: CVAE, residual: ManifoldResidual, q: torch.Tensor, c: to
     return term
 
 
+def _cycle_term(net: CVAE, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    """mean ||mu_E(D(z, c), c) - z||^2 over a batch of z ~ N(0, I), one per condition c (B, l)."""
+    if generator is not None:
+        generator.manual_seed(1)  # the same validation draws every time
+    z = torch.randn((c.shape[0], net.latent_dim), generator=generator, device=c.device)
+    mu, _ = net.encode(net.decode(z, c), c)
+    return ((mu - z) ** 2).sum(-1).mean()
+
+
 def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig, device: torch.device,
                progress: bool = True) -> CVAETrainResult:
     """Train a CVAE on configurations q (N, nq) with conditions c (N, l)."""
@@ -88,7 +102,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
     beta_full = cfg.beta_max * net.latent_dim / scenario.robot.nq
     stopper = EarlyStopping(cfg.patience)
     residual = ManifoldResidual(scenario) if cfg.manifold_weight > 0 else None
-    val_gen = torch.Generator(device=device) if residual is not None else None
+    val_gen = torch.Generator(device=device) if residual is not None or cfg.cycle_weight > 0 else None
     t0 = time.perf_counter()
     bar = tqdm(range(1, cfg.steps + 1), desc=f"cvae {scenario.name}", disable=not progress, unit="step")
     step = 0
@@ -98,6 +112,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
         loss, recon, kl = net.loss(qt[idx], ct[idx], beta)
         if residual is not None:
             loss = loss + cfg.manifold_weight * _manifold_term(net, residual, qt[idx], ct[idx], prior=cfg.manifold_prior)
+        if cfg.cycle_weight > 0:
+            loss = loss + cfg.cycle_weight * _cycle_term(net, ct[idx])
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -108,6 +124,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
                 if residual is not None:
                     vloss = vloss + cfg.manifold_weight * _manifold_term(net, residual, qt[val], ct[val], val_gen,
                                                                    cfg.manifold_prior)
+                if cfg.cycle_weight > 0:
+                    vloss = vloss + cfg.cycle_weight * _cycle_term(net, ct[val], val_gen)
             net.train()
             bar.set_postfix(val=f"{vloss.item():.4f}", rec=f"{vrec.item():.4f}", kl=f"{vkl.item():.2f}")
             # compare only once beta is at its final value (earlier losses are not comparable)
