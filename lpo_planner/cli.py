@@ -195,6 +195,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         if not args.cvae_cycle_weight >= 0:
             raise ValueError(f"--cvae-cycle-weight must be >= 0, got {args.cvae_cycle_weight}")
         cfg.cvae.cycle_weight = args.cvae_cycle_weight
+    if args.cvae_mmd_weight is not None:
+        if not args.cvae_mmd_weight >= 0:
+            raise ValueError(f"--cvae-mmd-weight must be >= 0, got {args.cvae_mmd_weight}")
+        cfg.cvae.mmd_weight = args.cvae_mmd_weight
     if args.encoder is not None:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.paper_heads:
@@ -360,6 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="apply that residual to posterior decodes only, not to decodes of z ~ N(0, I)")
     p.add_argument("--cvae-cycle-weight", type=float,
                    help="weight of the latent cycle term ||E(D(z, c), c) - z||^2 on z ~ N(0, I) (default 0)")
+    p.add_argument("--cvae-mmd-weight", type=float,
+                   help="weight of an MMD term between the posterior samples and N(0, I) (default 0)")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
     p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
     p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")

@@ -377,3 +377,35 @@ def test_cycle_term_maps_prior_draws_back_and_training_lowers_it(dual, capsys):
     assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
                  "--cvae-cycle-weight", "-1"]) == 2
     assert "--cvae-cycle-weight must be >= 0" in capsys.readouterr().err
+
+
+def test_mmd_term_tells_a_shifted_posterior_and_training_pulls_it_to_the_prior(dual, capsys):
+    """mmd2 is near 0 for two prior samples and clearly positive for a shift of 2 in one
+    direction (what the residual loss alone does to the closed chain's posterior); a tiny CVAE
+    trained with the term has a smaller held-out MMD than one without; the CLI refuses a
+    negative weight."""
+    from lpo_planner.cli import main
+    from lpo_planner.problems import load_problem_set
+    from lpo_planner.training.cvae import _mmd_term, mmd2
+
+    gen = torch.Generator().manual_seed(0)
+    x, y = torch.randn(256, 11, generator=gen), torch.randn(256, 11, generator=gen)
+    shifted = x.clone()
+    shifted[:, 1] = -2.2 + 0.4 * shifted[:, 1]
+    assert abs(mmd2(x, y).item()) < 0.01 < 0.05 < mmd2(shifted, y).item()
+
+    problems = load_problem_set(dual.name)
+    q = np.concatenate([problems.starts, problems.goals])
+    c = np.concatenate([problems.conditions, problems.conditions])
+    qt, ct = torch.as_tensor(q, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32)
+    values = []
+    for weight in (0.0, 30.0):
+        cfg = CVAEConfig(hidden=(64, 64), steps=300, batch=64, warmup_steps=100, val_every=100, patience=100,
+                         beta_max=0.001, mmd_weight=weight)
+        net = train_cvae(dual, q, c, cfg, torch.device("cpu"), progress=False).net
+        with torch.no_grad():
+            values.append(_mmd_term(net, qt, ct, torch.Generator()).item())
+    assert values[1] < 0.5 * values[0], values
+    assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
+                 "--cvae-mmd-weight", "-1"]) == 2
+    assert "--cvae-mmd-weight must be >= 0" in capsys.readouterr().err

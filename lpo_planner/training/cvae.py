@@ -7,7 +7,13 @@ w * (mean r(D(z_post, c), c) + mean r(D(z_prior, c), c)), r the squared constrai
 ``manifold_loss.ManifoldResidual`` (in validation too). With ``cycle_weight`` u > 0 it also has
 u * mean ||mu_E(D(z, c), c) - z||^2 over z ~ N(0, I): prior draws must decode to configurations
 the encoder maps back to them, so the decoder cannot gather them in a small part of the
-manifold (what the residual alone does on the closed chain; README, Shipped models).
+manifold (what the residual alone does on the closed chain; README, Shipped models). With
+``mmd_weight`` m > 0 it also has m * MMD^2 between the batch's posterior samples and as many
+z ~ N(0, I) (inverse multiquadratic kernel C / (C + ||x - y||^2), C = 2 dim z; the WAE-MMD
+penalty of Tolstikhin et al. 2018): the aggregate posterior must cover the prior, so that the
+planner's prior draws land where the data are encoded. Without it, the residual on prior
+decodes moves the data to the prior's tail in one latent direction (mean -2.2, std 0.4 at
+KL weight 0.03) and gathers the decodes of the rest of the prior in a safe, small cluster.
 """
 
 from __future__ import annotations
@@ -48,6 +54,8 @@ class CVAEConfig:
     """Also apply the residual to decodes of z ~ N(0, I). False: posterior decodes only."""
     cycle_weight: float = 0.0
     """Weight of the latent cycle term (module docstring; our addition, 0: the paper's loss)."""
+    mmd_weight: float = 0.0
+    """Weight of the aggregate-posterior MMD term (module docstring; our addition, 0: the paper's loss)."""
     latent_dim: int | None = None
     """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
     closed chain better (README, Shipped models)."""
@@ -87,6 +95,25 @@ def _cycle_term(net: CVAE, c: torch.Tensor, generator: torch.Generator | None = 
     return ((mu - z) ** 2).sum(-1).mean()
 
 
+def mmd2(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Unbiased MMD^2 between samples x (n, d) and y (m, d), inverse multiquadratic kernel, C = 2 d."""
+    n, m, d = x.shape[0], y.shape[0], x.shape[1]
+    kernel = lambda a, b: (2.0 * d) / (2.0 * d + torch.cdist(a, b) ** 2)
+    kxx, kyy = kernel(x, x), kernel(y, y)
+    return ((kxx.sum() - kxx.diagonal().sum()) / (n * (n - 1)) + (kyy.sum() - kyy.diagonal().sum()) / (m * (m - 1))
+            - 2.0 * kernel(x, y).mean())
+
+
+def _mmd_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    """MMD^2 between reparameterised posterior samples of a batch and as many prior draws."""
+    if generator is not None:
+        generator.manual_seed(2)  # the same validation draws every time
+    mu, logvar = net.encode(q, c)
+    eps = torch.randn(mu.shape, generator=generator, device=mu.device)
+    prior = torch.randn(mu.shape, generator=generator, device=mu.device)
+    return mmd2(mu + eps * torch.exp(0.5 * logvar), prior)
+
+
 def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig, device: torch.device,
                progress: bool = True) -> CVAETrainResult:
     """Train a CVAE on configurations q (N, nq) with conditions c (N, l)."""
@@ -102,7 +129,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
     beta_full = cfg.beta_max * net.latent_dim / scenario.robot.nq
     stopper = EarlyStopping(cfg.patience)
     residual = ManifoldResidual(scenario) if cfg.manifold_weight > 0 else None
-    val_gen = torch.Generator(device=device) if residual is not None or cfg.cycle_weight > 0 else None
+    val_gen = torch.Generator(device=device) if residual is not None or cfg.cycle_weight > 0 or cfg.mmd_weight > 0 else None
     t0 = time.perf_counter()
     bar = tqdm(range(1, cfg.steps + 1), desc=f"cvae {scenario.name}", disable=not progress, unit="step")
     step = 0
@@ -114,6 +141,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
             loss = loss + cfg.manifold_weight * _manifold_term(net, residual, qt[idx], ct[idx], prior=cfg.manifold_prior)
         if cfg.cycle_weight > 0:
             loss = loss + cfg.cycle_weight * _cycle_term(net, ct[idx])
+        if cfg.mmd_weight > 0:
+            loss = loss + cfg.mmd_weight * _mmd_term(net, qt[idx], ct[idx])
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -126,6 +155,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
                                                                    cfg.manifold_prior)
                 if cfg.cycle_weight > 0:
                     vloss = vloss + cfg.cycle_weight * _cycle_term(net, ct[val], val_gen)
+                if cfg.mmd_weight > 0:  # on the first 2,000 held-out samples (the kernel matrices are n^2)
+                    vloss = vloss + cfg.mmd_weight * _mmd_term(net, qt[val[:2000]], ct[val[:2000]], val_gen)
             net.train()
             bar.set_postfix(val=f"{vloss.item():.4f}", rec=f"{vrec.item():.4f}", kl=f"{vkl.item():.2f}")
             # compare only once beta is at its final value (earlier losses are not comparable)
