@@ -21,6 +21,26 @@ def single():
     return load_scenario("panda_orientation")
 
 
+def _problem_configurations(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The committed problems' starts and goals (2 P, nq) with their conditions (2 P, l)."""
+    from lpo_planner.problems import load_problem_set
+
+    problems = load_problem_set(scenario.name)
+    return (np.concatenate([problems.starts, problems.goals]),
+            np.concatenate([problems.conditions, problems.conditions]))
+
+
+def _tiny_cvaes_without_and_with(scenario, q, c, term: str, weight: float, **config) -> list:
+    """Two tiny CVAEs trained on (q, c), the CVAEConfig field ``term`` (a loss-term weight) at 0
+    and at ``weight``; ``config``: other CVAEConfig fields of both."""
+    nets = []
+    for w in (0.0, weight):
+        cfg = CVAEConfig(hidden=(64, 64), steps=300, batch=64, warmup_steps=100, val_every=100, patience=100,
+                         **config, **{term: w})
+        nets.append(train_cvae(scenario, q, c, cfg, torch.device("cpu"), progress=False).net)
+    return nets
+
+
 def test_shapes_and_gradient_flow(dual):
     cvae = build_network("cvae", dual, hidden=(64, 64))
     q = torch.tensor(dual.robot.random_configurations(np.random.default_rng(0), 5), dtype=torch.float32)
@@ -131,12 +151,9 @@ def test_tiny_cvae_training_lowers_the_loss(single):
 def test_manifold_residual_is_zero_on_the_manifold_and_trains_decodes_towards_it(dual):
     """The torch residual vanishes on committed starts and goals, grows off them, and a tiny
     CVAE trained with it decodes prior samples closer to the closed-chain manifold."""
-    from lpo_planner.problems import load_problem_set
     from lpo_planner.training.manifold_loss import ManifoldResidual
 
-    problems = load_problem_set(dual.name)
-    q = np.concatenate([problems.starts, problems.goals])
-    c = np.concatenate([problems.conditions, problems.conditions])
+    q, c = _problem_configurations(dual)
     residual = ManifoldResidual(dual)
     qt, ct = torch.as_tensor(q, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32)
     assert residual(qt, ct).max().item() < 1e-5
@@ -147,10 +164,7 @@ def test_manifold_residual_is_zero_on_the_manifold_and_trains_decodes_towards_it
     assert torch.isfinite(off.grad).all() and off.grad.abs().max().item() > 0
 
     medians = []
-    for weight in (0.0, 1.0):
-        cfg = CVAEConfig(hidden=(64, 64), steps=300, batch=64, warmup_steps=100, val_every=100, patience=100,
-                         manifold_weight=weight)
-        net = train_cvae(dual, q, c, cfg, torch.device("cpu"), progress=False).net
+    for net in _tiny_cvaes_without_and_with(dual, q, c, "manifold_weight", 1.0):
         with torch.no_grad():
             z = torch.randn(len(q), dual.latent_dim, generator=torch.Generator().manual_seed(1))
             medians.append(residual(net.decode(z, ct), ct).median().item())
@@ -352,12 +366,9 @@ def test_cycle_term_maps_prior_draws_back_and_training_lowers_it(dual, capsys):
     trained with it maps fresh prior draws back closer to themselves than one trained without,
     and the CLI refuses a negative weight."""
     from lpo_planner.cli import main
-    from lpo_planner.problems import load_problem_set
     from lpo_planner.training.cvae import _cycle_term
 
-    problems = load_problem_set(dual.name)
-    q = np.concatenate([problems.starts, problems.goals])
-    c = np.concatenate([problems.conditions, problems.conditions])
+    q, c = _problem_configurations(dual)
     ct = torch.as_tensor(c, dtype=torch.float32)
     net = build_network("cvae", dual, hidden=(32, 32)).eval()
     with torch.no_grad():
@@ -367,10 +378,7 @@ def test_cycle_term_maps_prior_draws_back_and_training_lowers_it(dual, capsys):
     assert term == pytest.approx(((mu - z) ** 2).sum(-1).mean().item(), rel=1e-5)
 
     errors = []
-    for weight in (0.0, 1.0):
-        cfg = CVAEConfig(hidden=(64, 64), steps=300, batch=64, warmup_steps=100, val_every=100, patience=100,
-                         cycle_weight=weight)
-        net = train_cvae(dual, q, c, cfg, torch.device("cpu"), progress=False).net
+    for net in _tiny_cvaes_without_and_with(dual, q, c, "cycle_weight", 1.0):
         with torch.no_grad():
             errors.append(_cycle_term(net, ct, torch.Generator()).item())
     assert errors[1] < 0.5 * errors[0], errors
@@ -385,7 +393,6 @@ def test_mmd_term_tells_a_shifted_posterior_and_training_pulls_it_to_the_prior(d
     trained with the term has a smaller held-out MMD than one without; the CLI refuses a
     negative weight."""
     from lpo_planner.cli import main
-    from lpo_planner.problems import load_problem_set
     from lpo_planner.training.cvae import _mmd_term, mmd2
 
     gen = torch.Generator().manual_seed(0)
@@ -394,15 +401,10 @@ def test_mmd_term_tells_a_shifted_posterior_and_training_pulls_it_to_the_prior(d
     shifted[:, 1] = -2.2 + 0.4 * shifted[:, 1]
     assert abs(mmd2(x, y).item()) < 0.01 < 0.05 < mmd2(shifted, y).item()
 
-    problems = load_problem_set(dual.name)
-    q = np.concatenate([problems.starts, problems.goals])
-    c = np.concatenate([problems.conditions, problems.conditions])
+    q, c = _problem_configurations(dual)
     qt, ct = torch.as_tensor(q, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32)
     values = []
-    for weight in (0.0, 30.0):
-        cfg = CVAEConfig(hidden=(64, 64), steps=300, batch=64, warmup_steps=100, val_every=100, patience=100,
-                         beta_max=0.001, mmd_weight=weight)
-        net = train_cvae(dual, q, c, cfg, torch.device("cpu"), progress=False).net
+    for net in _tiny_cvaes_without_and_with(dual, q, c, "mmd_weight", 30.0, beta_max=0.001):  # weak KL
         with torch.no_grad():
             values.append(_mmd_term(net, qt, ct, torch.Generator()).item())
     assert values[1] < 0.5 * values[0], values
