@@ -6,8 +6,8 @@ early stopping on it. With ``manifold_weight`` w > 0 the loss also has
 w * (mean r(D(z_post, c), c) + mean r(D(z_prior, c), c)), r the squared constraint residual of
 ``manifold_loss.ManifoldResidual`` (in validation too). With ``cycle_weight`` u > 0 it also has
 u * mean ||mu_E(D(z, c), c) - z||^2 over z ~ N(0, I): prior draws must decode to configurations
-the encoder maps back to them, so the decoder cannot gather them in a small part of the
-manifold (what the residual alone does on the closed chain; README, Shipped models). With
+the encoder maps back to them. Meant against the residual's gathering of the prior decodes in a
+small part of the manifold, it does not stop it on the closed chain (README, Shipped models). With
 ``mmd_weight`` m > 0 it also has m * MMD^2 between the batch's posterior samples and as many
 z ~ N(0, I) (inverse multiquadratic kernel C / (C + ||x - y||^2), C = 2 dim z; the WAE-MMD
 penalty of Tolstikhin et al. 2018): the aggregate posterior must cover the prior, so that the
