@@ -191,14 +191,12 @@ def cmd_train(args: argparse.Namespace) -> int:
         if not cfg.cvae.manifold_weight:
             raise ValueError("--cvae-manifold-posterior-only needs --cvae-manifold-weight > 0")
         cfg.cvae.manifold_prior = False
-    if args.cvae_cycle_weight is not None:
-        if not args.cvae_cycle_weight >= 0:
-            raise ValueError(f"--cvae-cycle-weight must be >= 0, got {args.cvae_cycle_weight}")
-        cfg.cvae.cycle_weight = args.cvae_cycle_weight
-    if args.cvae_mmd_weight is not None:
-        if not args.cvae_mmd_weight >= 0:
-            raise ValueError(f"--cvae-mmd-weight must be >= 0, got {args.cvae_mmd_weight}")
-        cfg.cvae.mmd_weight = args.cvae_mmd_weight
+    for attr in ("cycle_weight", "mmd_weight"):
+        value = getattr(args, f"cvae_{attr}")
+        if value is not None:
+            if not value >= 0:
+                raise ValueError(f"--cvae-{attr.replace('_', '-')} must be >= 0, got {value}")
+            setattr(cfg.cvae, attr, value)
     if args.encoder is not None:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.paper_heads:

@@ -114,6 +114,20 @@ def _mmd_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Gene
     return mmd2(mu + eps * torch.exp(0.5 * logvar), prior)
 
 
+def _added_terms(net: CVAE, cfg: CVAEConfig, residual: ManifoldResidual | None, q: torch.Tensor, c: torch.Tensor,
+                 generator: torch.Generator | None = None, mmd_rows: int | None = None) -> torch.Tensor | float:
+    """The weighted sum of the loss terms that ``cfg`` switches on (our additions; 0 for the paper's
+    loss). ``generator``: fixed draws (validation); ``mmd_rows``: the MMD term on the first rows only."""
+    total = 0.0
+    if residual is not None:
+        total = total + cfg.manifold_weight * _manifold_term(net, residual, q, c, generator, cfg.manifold_prior)
+    if cfg.cycle_weight > 0:
+        total = total + cfg.cycle_weight * _cycle_term(net, c, generator)
+    if cfg.mmd_weight > 0:
+        total = total + cfg.mmd_weight * _mmd_term(net, q[:mmd_rows], c[:mmd_rows], generator)
+    return total
+
+
 def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig, device: torch.device,
                progress: bool = True) -> CVAETrainResult:
     """Train a CVAE on configurations q (N, nq) with conditions c (N, l)."""
@@ -129,7 +143,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
     beta_full = cfg.beta_max * net.latent_dim / scenario.robot.nq
     stopper = EarlyStopping(cfg.patience)
     residual = ManifoldResidual(scenario) if cfg.manifold_weight > 0 else None
-    val_gen = torch.Generator(device=device) if residual is not None or cfg.cycle_weight > 0 or cfg.mmd_weight > 0 else None
+    val_gen = torch.Generator(device=device)
     t0 = time.perf_counter()
     bar = tqdm(range(1, cfg.steps + 1), desc=f"cvae {scenario.name}", disable=not progress, unit="step")
     step = 0
@@ -137,12 +151,7 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
         idx = torch.as_tensor(rng.choice(train, cfg.batch), device=device)
         beta = beta_full * min(1.0, step / max(1, cfg.warmup_steps))
         loss, recon, kl = net.loss(qt[idx], ct[idx], beta)
-        if residual is not None:
-            loss = loss + cfg.manifold_weight * _manifold_term(net, residual, qt[idx], ct[idx], prior=cfg.manifold_prior)
-        if cfg.cycle_weight > 0:
-            loss = loss + cfg.cycle_weight * _cycle_term(net, ct[idx])
-        if cfg.mmd_weight > 0:
-            loss = loss + cfg.mmd_weight * _mmd_term(net, qt[idx], ct[idx])
+        loss = loss + _added_terms(net, cfg, residual, qt[idx], ct[idx])
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -150,13 +159,8 @@ def train_cvae(scenario: Scenario, q: np.ndarray, c: np.ndarray, cfg: CVAEConfig
             net.eval()
             with torch.no_grad():
                 vloss, vrec, vkl = net.loss(qt[val], ct[val], beta_full)
-                if residual is not None:
-                    vloss = vloss + cfg.manifold_weight * _manifold_term(net, residual, qt[val], ct[val], val_gen,
-                                                                   cfg.manifold_prior)
-                if cfg.cycle_weight > 0:
-                    vloss = vloss + cfg.cycle_weight * _cycle_term(net, ct[val], val_gen)
-                if cfg.mmd_weight > 0:  # on the first 2,000 held-out samples (the kernel matrices are n^2)
-                    vloss = vloss + cfg.mmd_weight * _mmd_term(net, qt[val[:2000]], ct[val[:2000]], val_gen)
+                # MMD on the first 2,000 held-out samples (its kernel matrices are n^2)
+                vloss = vloss + _added_terms(net, cfg, residual, qt[val], ct[val], val_gen, mmd_rows=2000)
             net.train()
             bar.set_postfix(val=f"{vloss.item():.4f}", rec=f"{vrec.item():.4f}", kl=f"{vkl.item():.2f}")
             # compare only once beta is at its final value (earlier losses are not comparable)
