@@ -207,6 +207,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         if args.validity_newton_steps and args.paper_heads:
             raise ValueError("--validity-newton-steps needs the D(z, c) heads (drop --paper-heads)")
         cfg.validity.newton_steps = args.validity_newton_steps
+    if args.distance_envelope_input:
+        if args.paper_heads:
+            raise ValueError("--distance-envelope-input needs the D(z, c) heads (drop --paper-heads)")
+        cfg.distance.envelope_input = True
+    cfg.distance.loss = args.distance_loss
     if args.cvae_steps is not None:
         cfg.cvae.warmup_steps = min(cfg.cvae.warmup_steps, args.cvae_steps // 3)
     only = tuple(args.only) if args.only else NETWORKS
@@ -372,6 +377,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--validity-newton-steps", type=int,
                    help="the validity head also takes the iterate after this many Newton steps of the "
                         "projection from D(z, c) (default 0: none; our addition)")
+    p.add_argument("--distance-envelope-input", action="store_true",
+                   help="the distance head also takes the envelope clearance of D(z, c) in the scene's SDF (our addition)")
+    p.add_argument("--distance-loss", choices=["mse", "l1"], default="mse",
+                   help="distance network loss: mse (default, the paper's) or l1 (the mean absolute error)")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads (default 1: on a busy 2-core machine more threads run several times slower)")
     p.set_defaults(func=cmd_train)

@@ -328,6 +328,121 @@ def test_numpy_distance_gradient_encoder_and_decoder_match_torch(dual, decoded):
     assert np.allclose(NumpyEncoder(cvae, c).mean(q_want), z_want, atol=1e-4)
 
 
+def _box_sdf(scenario, lo: tuple, hi: tuple):
+    """The SDF of one occupied block of cells [lo, hi) of the scenario's grid."""
+    from lpo_planner.sdf import SignedDistanceField
+
+    occupancy = np.zeros(scenario.grid.shape, dtype=bool)
+    occupancy[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] = True
+    return SignedDistanceField.from_occupancy(occupancy, scenario.grid)
+
+
+def test_an_envelope_distance_head_takes_the_decodes_clearance_in_torch_numpy_and_on_disk(tmp_path, dual):
+    """A distance head with envelope_input also takes the clearance of D(z, c)'s envelope in
+    the scene's SDF: computed by the head (from the SDF) or passed precomputed, the outputs
+    agree; the input matters; grad_z P flows through it (torch against finite differences,
+    and the planner's numpy copy against torch); the setting survives save/load."""
+    from lpo_planner.networks.bundle import load_models, save_network
+    from lpo_planner.planning.latent_models import NumpyDistanceGradient
+    from lpo_planner.training.evaluate import true_d_min
+
+    cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
+    cfg = {"hidden": [16, 16], "decoded_input": dual.robot.nq, "envelope_input": True}
+    net = build_network("distance", dual, **cfg).eval()
+    net.attach_cvae(cvae)
+    sdf = _box_sdf(dual, (10, 8, 8), (20, 24, 20))
+    c = torch.tensor([[0.32, 0.07, 0.55]])
+    z = torch.randn(6, 8, generator=torch.Generator().manual_seed(3))
+    cz = c.expand(6, -1)
+    with pytest.raises(RuntimeError, match="attach_envelope"):
+        net.envelope_clearance(z, cz, sdf)
+    net.attach_envelope(dual)
+    feats = net.encode(torch.tensor(sdf.values_m[None], dtype=torch.float32))[0].detach()
+    with pytest.raises(ValueError, match="sdf"):
+        net.head_forward(feats, z, cz)
+    with torch.no_grad():
+        clearance = net.envelope_clearance(z, cz, sdf)
+        q_hat = cvae.decode(z, cz).double().numpy()
+        own = net.head_forward(feats, z, cz, sdf=sdf).double().numpy()
+        given = net.head_forward(feats, z, cz, clearance).double().numpy()
+        moved = net.head_forward(feats, z, cz, clearance + 0.1).double().numpy()
+    # the clearance is the label's formula at the decode
+    assert np.allclose(clearance.double().numpy(), true_d_min(dual, sdf, q_hat, cz.double().numpy()), atol=1e-5)
+    zg = z.clone().requires_grad_(True)
+    (g_clearance,) = torch.autograd.grad(net.envelope_clearance(zg, cz, sdf).sum(), zg)
+    assert g_clearance.abs().max() > 1e-3  # the clearance moves with z: the test sees its chain
+    assert np.allclose(own, given, atol=1e-5)
+    assert not np.allclose(own, moved, atol=1e-3)  # the clearance is an input, not ignored
+    d_want, g_want = net.gradient(feats, z, cz, sdf)
+    # torch's gradient against central differences along each latent axis (float32 network)
+    eps = 1e-2
+    for k in range(3):
+        step = torch.zeros(8)
+        step[k] = eps
+        with torch.no_grad():
+            fd = (net.head_forward(feats, z + step, cz, sdf=sdf) - net.head_forward(feats, z - step, cz, sdf=sdf)) / (2 * eps)
+        assert np.allclose(fd.numpy(), g_want[:, k].numpy(), atol=2e-3)
+    with pytest.raises(ValueError, match="sdf"):
+        NumpyDistanceGradient(net, feats, c, cvae)
+    d_got, g_got = NumpyDistanceGradient(net, feats, c, cvae, sdf)(z.double().numpy())
+    assert np.allclose(d_got, d_want.double().numpy(), atol=1e-4)
+    assert np.allclose(g_got, g_want.double().numpy(), atol=1e-4)
+    save_network(tmp_path, "cvae", dual, cvae, {"hidden": [32, 32]})
+    save_network(tmp_path, "distance", dual, net, cfg)
+    loaded = load_models(tmp_path, dual, require=("cvae", "distance"))
+    assert loaded.distance.envelope_input
+    with torch.no_grad():
+        again = loaded.distance.head_forward(feats, z, cz, sdf=sdf).double().numpy()
+    assert np.allclose(again, own, atol=1e-5)
+    with pytest.raises(ValueError, match="envelope_input"):
+        build_network("distance", dual, hidden=(16,), decoded_input=0, envelope_input=True)
+
+
+def test_training_samples_carry_each_scenes_own_clearances(dual, capsys):
+    """The trainer precomputes an envelope head's input per scene from that scene's SDF (two
+    scenes, the same z: different clearances), and the CLI refuses the input on the paper's
+    heads."""
+    from lpo_planner.cli import main
+    from lpo_planner.training.pipeline import _samples
+
+    cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
+    net = build_network("distance", dual, hidden=(16,), decoded_input=dual.robot.nq, envelope_input=True).eval()
+    net.attach_cvae(cvae)
+    net.attach_envelope(dual)
+    sdfs = [_box_sdf(dual, (10, 8, 8), (20, 24, 20)), _box_sdf(dual, (0, 0, 0), (4, 4, 4))]
+    z = np.random.default_rng(1).normal(size=(5, 8)).astype(np.float32)
+    c = np.tile([0.32, 0.07, 0.55], (5, 1)).astype(np.float32)
+    rows = [(z, c, np.zeros(5)), (z, c, np.zeros(5))]
+    data = _samples(np.stack([f.values_m for f in sdfs]), rows, envelope_head=net, grid_spec=dual.grid)
+    for got, sdf in zip(data.extra, sdfs):
+        with torch.no_grad():
+            want = net.envelope_clearance(torch.as_tensor(z), torch.as_tensor(c), sdf)
+        assert torch.allclose(got, want, atol=1e-5)
+    assert not torch.allclose(data.extra[0], data.extra[1], atol=1e-3)
+    assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
+                 "--distance-envelope-input", "--paper-heads"]) == 2
+    assert "--distance-envelope-input needs the D(z, c) heads" in capsys.readouterr().err
+
+
+def test_the_l1_distance_loss_trains_and_unknown_losses_are_named(single):
+    """``SceneNetConfig.loss = "l1"`` trains on the mean absolute error (the bar's metric)."""
+    from lpo_planner.training.scene_nets import DISTANCE_LOSSES
+
+    gen = torch.Generator().manual_seed(0)
+    grids = torch.rand(8, 32, 32, 32, generator=gen) * 0.5
+    z = [torch.randn(40, 5, generator=gen) for _ in range(8)]
+    y = [0.1 * zi[:, 0] + g.mean() for zi, g in zip(z, grids)]
+    cfg = SceneNetConfig(hidden=(64, 64), steps=150, scenes_per_batch=2, samples_per_scene=20, val_every=50,
+                         patience=100, lr=3e-3, val_fraction=0.25, loss="l1")
+    assert DISTANCE_LOSSES["l1"](torch.tensor([3.0, 0.0]), torch.tensor([0.0, 1.0])).item() == pytest.approx(2.0)
+    assert DISTANCE_LOSSES["mse"](torch.tensor([3.0, 0.0]), torch.tensor([0.0, 1.0])).item() == pytest.approx(5.0)
+    res = train_scene_net(build_network("distance", single, hidden=(64, 64)), SceneSamples(grids, z, [torch.zeros(40, 0)] * 8, y),
+                          DISTANCE_LOSSES[cfg.loss], distance_val_metric, cfg, "test", progress=False)
+    assert res.history[-1][1] < res.history[0][1] and res.best_val < 0.05
+    with pytest.raises(ValueError, match="unknown distance loss 'huber'"):
+        SceneNetConfig(loss="huber")
+
+
 def test_cached_validity_labels_share_one_array(tmp_path, single):
     """Cached labels are sliced from one array per field: reading the npz field once per scene
     kept a full decompressed copy alive per slice (2000 scenes ran out of 24 GB)."""

@@ -32,7 +32,8 @@ class ModelError(ValueError):
 def build_network(kind: str, scenario: Scenario, latent_dim: int | None = None, **config) -> nn.Module:
     """A fresh network of ``kind`` ("cvae", "validity", "distance") sized for ``scenario``;
     ``latent_dim`` is the size of z (None: the scenario's n - l, the paper's choice), ``config``
-    overrides architecture options (hidden, features, encoder, decoded_input, newton_steps)."""
+    overrides architecture options (hidden, features, encoder, decoded_input, newton_steps,
+    envelope_input)."""
     con = scenario.constraint
     dz = scenario.latent_dim if latent_dim is None else int(latent_dim)
     if dz < 1:
@@ -128,4 +129,5 @@ def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("c
                              f"{NETWORK_FILES['cvae']} has {nets['cvae'].latent_dim} (train them together)")
         nets[kind].attach_cvae(nets["cvae"])
         nets[kind].attach_constraint(scenario.constraint)
+        nets[kind].attach_envelope(scenario)
     return ScenarioModels(scenario.name, nets["cvae"], nets.get("validity"), nets.get("distance"), card)

@@ -19,6 +19,13 @@ like D(z, c). The label describes the projected configuration, and on the dual a
 check of D(z, c) agrees with it in only 64 % of the samples, of the one-step iterate in 80 %
 (benchmarks/validity_labels/). The iterate comes from numpy (``constraints.newton_iterates``,
 ``attach_constraint``), so it carries no gradient; training passes it precomputed.
+
+With ``envelope_input`` (distance heads only; our addition) the head also takes the clearance
+of D(z, c)'s envelope spheres in the scene's SDF (the label's formula, evaluated at the decode
+instead of the configuration; ``envelope_clearance``), so it learns the correction from the
+decode's clearance to the configuration's. That input is differentiable in z (forward
+kinematics and the SDF's trilinear gradient), so grad_z P still flows through it. It needs the
+scenario (``attach_envelope``) and, when not precomputed, the scene's SDF.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ import torch
 from torch import nn
 
 from ..constraints import newton_iterates
+from ..sdf import SignedDistanceField
 from .grid_encoders import make_grid_encoder, sdf_input
 from .layers import Normalizer
 
@@ -40,6 +48,11 @@ def _mlp(sizes: list[int], activation: type[nn.Module]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+ENVELOPE_INPUT_PER_M = 5.0
+"""Scale of an ``envelope_input`` head's clearance input, per metre (clearances of a few tens
+of centimetres map to about unit size)."""
+
+
 class SceneHead(nn.Module):
     """Grid encoder + MLP head over [z, scaled c, features].
 
@@ -47,11 +60,12 @@ class SceneHead(nn.Module):
         latent_dim, cond_dim: sizes of z and c; c_lower, c_upper: condition bounds.
         features: grid feature size; encoder: "conv" or "mlp"; hidden: head layer sizes.
         activation: head nonlinearity.
+        decoded_input, newton_steps, envelope_input: the extra inputs (module docstring).
     """
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int, encoder: str,
                  hidden: tuple[int, ...], activation: type[nn.Module], decoded_input: int = 0,
-                 newton_steps: int = 0) -> None:
+                 newton_steps: int = 0, envelope_input: bool = False) -> None:
         super().__init__()
         self.latent_dim, self.cond_dim = latent_dim, cond_dim
         self.decoded_input = int(decoded_input)
@@ -61,12 +75,18 @@ class SceneHead(nn.Module):
         if self.newton_steps < 0 or (self.newton_steps and not self.decoded_input):
             raise ValueError(f"newton_steps must be >= 0 and needs decoded_input, got {newton_steps} "
                              f"with decoded_input {decoded_input}")
+        self.envelope_input = bool(envelope_input)
+        """The head also takes the envelope clearance of D(z, c) in the scene's SDF."""
+        if self.envelope_input and (self.newton_steps or not self.decoded_input):
+            raise ValueError("envelope_input needs decoded_input and excludes newton_steps")
         self.c_norm = Normalizer(c_lower, c_upper) if cond_dim else None
         self.encoder = make_grid_encoder(encoder, features)
         q_inputs = self.decoded_input * (2 if self.newton_steps else 1)
-        self.head = _mlp([latent_dim + cond_dim + features + q_inputs, *hidden, 1], activation)
+        self.head = _mlp([latent_dim + cond_dim + features + q_inputs + int(self.envelope_input), *hidden, 1],
+                         activation)
         self._cvae: list = []  # a plain list: the CVAE is not a submodule (not in this head's weights)
         self._constraint: list = []
+        self._scenario: list = []
 
     def attach_cvae(self, cvae) -> None:
         """Give a ``decoded_input`` head its scenario's CVAE (frozen by the caller)."""
@@ -77,6 +97,23 @@ class SceneHead(nn.Module):
     def attach_constraint(self, constraint) -> None:
         """Give a ``newton_steps`` head its scenario's constraint (for ``newton_iterates``)."""
         self._constraint[:] = [constraint]
+
+    def attach_envelope(self, scenario) -> None:
+        """Give an ``envelope_input`` head its scenario (``Scenario.envelope_torch``)."""
+        self._scenario[:] = [scenario]
+
+    def envelope_clearance(self, z: torch.Tensor, c: torch.Tensor, sdf: SignedDistanceField) -> torch.Tensor:
+        """Clearance of D(z, c)'s envelope spheres in ``sdf``: min over spheres of (SDF at the
+        centre - radius), metres, z's shape without its last axis; differentiable in z."""
+        if not self._cvae or not self._scenario:
+            raise RuntimeError("this head takes the envelope clearance: attach_cvae and attach_envelope first")
+        cvae = self._cvae[0]
+        device = next(cvae.parameters()).device
+        q = cvae.decode(z.to(device), c.to(device)).double().cpu()
+        flat = q.reshape(-1, q.shape[-1])
+        conditions = c.detach().double().cpu().numpy().reshape(len(flat), c.shape[-1])
+        centres, radii = self._scenario[0].envelope_torch(flat, conditions)
+        return sdf.envelope_min_distance_torch(centres, radii).to(z.device, z.dtype).reshape(z.shape[:-1])
 
     def newton_iterates(self, q_hat: np.ndarray, c: np.ndarray) -> np.ndarray:
         """The iterates after ``newton_steps`` Newton steps from decodes q_hat (n, nq), radians,
@@ -102,10 +139,12 @@ class SceneHead(nn.Module):
         return grid
 
     def head_forward(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor,
-                     q_newton: torch.Tensor | None = None) -> torch.Tensor:
+                     extra: torch.Tensor | None = None, sdf: SignedDistanceField | None = None) -> torch.Tensor:
         """features (S, F) or (F,), z (S, N, dz) or (N, dz), c likewise -> (S, N) or (N,).
-        ``q_newton``: a ``newton_steps`` head's iterates (z's shape, nq last, radians), when
-        precomputed; else ``newton_input`` computes them."""
+        ``extra``: the precomputed extra input, when the head takes one: a ``newton_steps``
+        head's iterates (z's shape, nq last, radians; else ``newton_input`` computes them) or an
+        ``envelope_input`` head's clearances (z's shape without dz, metres; else computed from
+        ``sdf``, one scene's)."""
         parts = [z, self.c_norm(c) if self.c_norm is not None else c,
                  features.unsqueeze(-2).expand(*z.shape[:-1], features.shape[-1])]
         if self.decoded_input:
@@ -114,12 +153,18 @@ class SceneHead(nn.Module):
             cvae = self._cvae[0]
             parts.append(cvae.q_norm(cvae.decode(z, c)))
             if self.newton_steps:
-                parts.append(cvae.q_norm(self.newton_input(z, c) if q_newton is None else q_newton))
+                parts.append(cvae.q_norm(self.newton_input(z, c) if extra is None else extra))
+            if self.envelope_input:
+                if extra is None:
+                    if sdf is None:
+                        raise ValueError("this head takes the envelope clearance: pass the scene's sdf (or extra)")
+                    extra = self.envelope_clearance(z, c, sdf)
+                parts.append(ENVELOPE_INPUT_PER_M * extra.unsqueeze(-1))
         return self.head(torch.cat(parts, dim=-1)).squeeze(-1)
 
     def forward(self, grid: torch.Tensor, z: torch.Tensor, c: torch.Tensor,
-                q_newton: torch.Tensor | None = None) -> torch.Tensor:
-        return self.head_forward(self.encode(grid), z, c, q_newton)
+                extra: torch.Tensor | None = None) -> torch.Tensor:
+        return self.head_forward(self.encode(grid), z, c, extra)
 
 
 class ValidityNet(SceneHead):
@@ -138,18 +183,20 @@ class DistanceNet(SceneHead):
     """Outputs d_min in metres, linear (no sigmoid: the reference's bug). Input grid: SDF (m)."""
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int = 16, encoder: str = "conv",
-                 hidden: tuple[int, ...] = (512, 512, 512), decoded_input: int = 0) -> None:
-        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.ReLU, decoded_input)
+                 hidden: tuple[int, ...] = (512, 512, 512), decoded_input: int = 0, envelope_input: bool = False) -> None:
+        super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.ReLU, decoded_input,
+                         envelope_input=envelope_input)
 
     def prepare(self, grid: torch.Tensor) -> torch.Tensor:
         return sdf_input(grid)
 
-    def gradient(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def gradient(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor,
+                 sdf: SignedDistanceField | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """Predicted d_min (N,) and its gradient with respect to z (N, dz), for one scene's
-        features (F,) and a batch of latents: one backward pass for the whole batch (the rows
-        are independent)."""
+        features (F,) (and, for an ``envelope_input`` head, its SDF) and a batch of latents:
+        one backward pass for the whole batch (the rows are independent)."""
         z = z.detach().requires_grad_(True)
         with torch.enable_grad():
-            d = self.head_forward(features.detach(), z, c)
+            d = self.head_forward(features.detach(), z, c, sdf=sdf)
             (grad,) = torch.autograd.grad(d.sum(), z)
         return d.detach(), grad

@@ -12,7 +12,8 @@ float32, because a torch call on one sample costs ~0.3-1 ms of overhead for thes
   input, those Newton steps in numpy);
 * ``NumpyDistanceGradient``: the distance head's value and its gradient with respect to z,
   back-propagated by hand through the head (ReLU) and, for a head that takes the decoded
-  configuration, through the decoder (LeakyReLU).
+  configuration, through the decoder (LeakyReLU); a head that takes the envelope clearance of
+  D(z, c) gets it and its gradient from torch.
 
 Tests check each copy against its torch network.
 """
@@ -23,6 +24,7 @@ import numpy as np
 import torch
 
 from ..networks.bundle import ScenarioModels
+from ..networks.scene_nets import ENVELOPE_INPUT_PER_M
 from ..sdf import SignedDistanceField
 
 
@@ -149,7 +151,33 @@ class NumpyHead(_FoldedHead):
 
 
 class NumpyDistanceGradient(_FoldedHead):
-    """The distance head P(z_S, c, z) and grad_z P (paper eq. 2), one backward pass by hand."""
+    """The distance head P(z_S, c, z) and grad_z P (paper eq. 2), one backward pass by hand.
+
+    An ``envelope_input`` head also needs the scene's ``sdf``: its clearance input and that
+    input's gradient with respect to D(z, c) come from torch (forward kinematics of the
+    envelope spheres, float64), the rest from numpy."""
+
+    def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None,
+                 sdf: SignedDistanceField | None = None) -> None:
+        super().__init__(net, features, c, cvae)
+        self.envelope_head = net if getattr(net, "envelope_input", False) else None
+        if self.envelope_head is not None:
+            if sdf is None:
+                raise ValueError("this distance head takes the envelope clearance: pass the scene's sdf")
+            layers = [m for m in net.head if isinstance(m, torch.nn.Linear)]
+            self.w_env = _f32(layers[0].weight.detach().double().numpy()[:, -1:].T * ENVELOPE_INPUT_PER_M)
+            self.sdf, self.c_np = sdf, c.detach().double().numpy().reshape(1, -1)
+
+    def _clearance(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Envelope clearance of q (n, nq), radians, in the scene, metres (n,), and its
+        gradient with respect to q (n, nq), per radian."""
+        scenario = self.envelope_head._scenario[0]
+        qt = torch.as_tensor(q, dtype=torch.float64).requires_grad_(True)
+        with torch.enable_grad():
+            centres, radii = scenario.envelope_torch(qt, np.repeat(self.c_np, len(q), axis=0))
+            d = self.sdf.envelope_min_distance_torch(centres, radii)
+            (g,) = torch.autograd.grad(d.sum(), qt)
+        return d.detach().numpy(), g.numpy()
 
     def __call__(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """z (n, dz) -> predicted d_min (n,) in metres and its gradient (n, dz), float64."""
@@ -157,7 +185,12 @@ class NumpyDistanceGradient(_FoldedHead):
         dec_pre: list = []
         extra = None
         if self.decoder is not None:
-            extra = self.decoder(h, keep=dec_pre) @ self.w_q
+            scaled = self.decoder(h, keep=dec_pre)
+            extra = scaled @ self.w_q
+            if self.envelope_head is not None:
+                dec = self.decoder
+                clearance, d_clearance = self._clearance(scaled.astype(np.float64) * dec.half_range + dec.centre)
+                extra = extra + _f32(clearance)[:, None] @ self.w_env
         pre: list = []
         d = _leaky_mlp(h, self.w, self.b, self.slope, extra, keep=pre)
         ones = np.ones_like(d)
@@ -166,7 +199,10 @@ class NumpyDistanceGradient(_FoldedHead):
             pre[0] > 0, np.float32(1.0), np.float32(self.slope))
         grad = g_a0 @ self.w[0].T
         if self.decoder is not None:
-            grad = grad + _leaky_mlp_backward(g_a0 @ self.w_q.T, self.decoder.w, dec_pre, self.decoder.slope)
+            g_scaled = g_a0 @ self.w_q.T
+            if self.envelope_head is not None:  # through the clearance input: d/d scaled = half_range d/dq
+                g_scaled = g_scaled + (g_a0 @ self.w_env.T) * _f32(d_clearance * self.decoder.half_range)
+            grad = grad + _leaky_mlp_backward(g_scaled, self.decoder.w, dec_pre, self.decoder.slope)
         return d[:, 0].astype(np.float64), grad.astype(np.float64)
 
 
@@ -192,7 +228,7 @@ class LatentModels:
             self.v_feat, self.d_feat = features if features is not None else encode_scene(models, occupancy, sdf)
             self._encoder, self._decoder = NumpyEncoder(self.cvae, self.c), NumpyDecoder(self.cvae, self.c)
             self._head = NumpyHead(self.validity, self.v_feat, self.c, self.cvae)
-            self._grad = (NumpyDistanceGradient(self.distance, self.d_feat, self.c, self.cvae)
+            self._grad = (NumpyDistanceGradient(self.distance, self.d_feat, self.c, self.cvae, sdf)
                           if self.distance is not None and self.d_feat is not None else None)
 
     def encode(self, q: np.ndarray) -> np.ndarray:

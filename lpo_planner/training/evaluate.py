@@ -83,19 +83,19 @@ def evaluate_distance(scenario: Scenario, cvae, dist_net, scenes, gamma: float =
     errors, signs, improved, tried = [], [], 0, 0
     for s in range(len(scenes)):
         sdf_m = scenes.sdf_m[s]
+        sdf = SignedDistanceField(sdf_m.astype(np.float64), scenario.grid)
         qs, cs, ds = scenes.label_q[s], scenes.label_c[s], scenes.label_d[s]
         ct = torch.as_tensor(cs, dtype=torch.float32)
         with torch.no_grad():
             z, _ = cvae.encode(torch.as_tensor(qs, dtype=torch.float32), ct)
             feat = dist_net.encode(torch.as_tensor(sdf_m[None]))[0]
-        pred, grad = dist_net.gradient(feat, z, ct)
+        pred, grad = dist_net.gradient(feat, z, ct, sdf)
         pred = pred.numpy()
         errors.append(np.abs(pred - ds))
         signs.append((pred < 0) == (ds < 0))
         colliding = np.flatnonzero(ds < 0)[:grad_samples_per_scene]
         if len(colliding) == 0:
             continue
-        sdf = SignedDistanceField(sdf_m.astype(np.float64), scenario.grid)
         z_moved = z[colliding] + gamma * grad[colliding]
         with torch.no_grad():
             q0 = cvae.decode(z[colliding], ct[colliding]).double().numpy()

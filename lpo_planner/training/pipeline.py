@@ -21,11 +21,12 @@ from ..bench.timing import machine_description
 from ..data.generate import code_version, load_manifold
 from ..networks.bundle import CARD_FILE, build_network, load_network, save_network
 from ..scenarios import Scenario
+from ..sdf import SignedDistanceField
 from .common import pick_device
 from .cvae import CVAEConfig, train_cvae
 from .evaluate import evaluate_cvae, evaluate_distance, evaluate_validity
 from .scene_data import SceneSet, load_scene_set
-from .scene_nets import (SceneNetConfig, SceneSamples, distance_loss, distance_val_metric, predict,
+from .scene_nets import (DISTANCE_LOSSES, SceneNetConfig, SceneSamples, distance_val_metric, predict,
                          train_scene_net, validity_loss, validity_val_metric)
 from .validity_labels import validity_labels_for_scenes
 
@@ -71,17 +72,24 @@ def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str
     return [(l.z, l.c, l.valid) for l in labels]
 
 
-def _samples(grids: np.ndarray, rows, newton_head=None, progress: bool = False) -> SceneSamples:
-    """Rows (z, c, y) per scene as tensors; with ``newton_head`` (a validity head with
-    ``newton_steps``) also its Newton iterates of each D(z, c), computed once here."""
+def _samples(grids: np.ndarray, rows, newton_head=None, progress: bool = False, envelope_head=None,
+             grid_spec=None) -> SceneSamples:
+    """Rows (z, c, y) per scene as tensors, plus a head's extra input, computed once here: with
+    ``newton_head`` (a validity head with ``newton_steps``) its Newton iterates of each
+    D(z, c); with ``envelope_head`` (a distance head with ``envelope_input``) the envelope
+    clearance of each D(z, c) in its scene's SDF (``grids`` are then SDFs on ``grid_spec``)."""
     f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
     z, c = [f(r[0]) for r in rows], [f(r[1]) for r in rows]
-    q_newton = None
+    extra = None
     if newton_head is not None:
         bar = tqdm(zip(z, c), total=len(z), desc=f"{newton_head.newton_steps} Newton steps", unit="scene",
                    disable=not progress)
-        q_newton = [newton_head.newton_input(zi, ci) for zi, ci in bar]
-    return SceneSamples(f(grids), z, c, [f(r[2]) for r in rows], q_newton)
+        extra = [newton_head.newton_input(zi, ci) for zi, ci in bar]
+    elif envelope_head is not None:
+        with torch.no_grad():
+            extra = [envelope_head.envelope_clearance(zi, ci, SignedDistanceField(np.asarray(g, dtype=np.float64), grid_spec))
+                     for zi, ci, g in zip(z, c, grids)]
+    return SceneSamples(f(grids), z, c, [f(r[2]) for r in rows], extra)
 
 
 def _distance_rows(cvae, scenes: SceneSet):
@@ -129,10 +137,15 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
             net_cfg["newton_steps"] = sc.newton_steps
         elif sc.newton_steps:
             raise ValueError("newton_steps is for validity networks only (the distance gradient must flow)")
+        if kind == "distance" and sc.envelope_input:
+            net_cfg["envelope_input"] = True
+        elif sc.envelope_input:
+            raise ValueError("envelope_input is for distance networks only")
         net = build_network(kind, scenario, latent_dim=cvae.latent_dim, **net_cfg).to(device)
         frozen = copy.deepcopy(cvae).to(device).eval().requires_grad_(False)
         net.attach_cvae(frozen)
         net.attach_constraint(scenario.constraint)
+        net.attach_envelope(scenario)
         if kind == "validity":
             train_rows = _validity_labels(scenario, cvae, train_scenes, data_dir, "train", cfg)
             test_rows = _validity_labels(scenario, cvae, test_scenes, data_dir, "test", cfg)
@@ -143,8 +156,10 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
             logits = torch.cat(predict(res.net, test_data)).numpy()
             metrics = evaluate_validity(logits, torch.cat(test_data.y).numpy() > 0.5)
         else:
-            train_data = _samples(train_scenes.sdf_m, _distance_rows(cvae, train_scenes))
-            res = train_scene_net(net, train_data, distance_loss, distance_val_metric, sc, f"distance {scenario.name}", cfg.progress)
+            train_data = _samples(train_scenes.sdf_m, _distance_rows(cvae, train_scenes),
+                                  envelope_head=net if sc.envelope_input else None, grid_spec=scenario.grid)
+            res = train_scene_net(net, train_data, DISTANCE_LOSSES[sc.loss], distance_val_metric, sc,
+                                  f"distance {scenario.name}", cfg.progress)
             res.net.cpu().attach_cvae(frozen.cpu())
             metrics = evaluate_distance(scenario, cvae, res.net, test_scenes)
         net = res.net.cpu()

@@ -30,6 +30,12 @@ class SceneNetConfig:
     newton_steps: int = 0
     """Validity heads: Newton steps from D(z, c) to the iterate the head also takes
     (``networks.scene_nets``); 0: none."""
+    envelope_input: bool = False
+    """Distance heads: the head also takes the envelope clearance of D(z, c) in the scene's SDF
+    (``networks.scene_nets``; our addition)."""
+    loss: str = "mse"
+    """Distance heads: "mse" (the paper's) or "l1" (the mean absolute error, the quality bar's
+    metric). Validity heads use binary cross-entropy whatever this says."""
     features: int = 16
     hidden: tuple[int, ...] = (512, 512, 512)
     steps: int = 4000
@@ -42,18 +48,25 @@ class SceneNetConfig:
     patience: int = 5
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        if self.loss not in DISTANCE_LOSSES:
+            raise ValueError(f"unknown distance loss {self.loss!r}; known: {', '.join(DISTANCE_LOSSES)}")
+        if self.envelope_input and (self.newton_steps or not self.decoded_input):
+            raise ValueError("envelope_input needs decoded_input and excludes newton_steps")
+
 
 @dataclass
 class SceneSamples:
     """Labelled samples grouped by scene: grids (S, 32, 32, 32) and per scene z (n, dz),
-    c (n, l), y (n,) (d_min in metres, or 1/0 validity), and for a ``newton_steps`` head the
-    precomputed Newton iterates (n, nq), radians."""
+    c (n, l), y (n,) (d_min in metres, or 1/0 validity), and the head's precomputed extra
+    input when it takes one: a ``newton_steps`` head's Newton iterates (n, nq), radians, an
+    ``envelope_input`` head's clearances of D(z, c) (n,), metres."""
 
     grids: torch.Tensor
     z: list[torch.Tensor]
     c: list[torch.Tensor]
     y: list[torch.Tensor]
-    q_newton: list[torch.Tensor] | None = None
+    extra: list[torch.Tensor] | None = None
 
     def __len__(self) -> int:
         return self.grids.shape[0]
@@ -62,7 +75,7 @@ class SceneSamples:
         idx = list(idx)
         pick = lambda rows: [rows[i] for i in idx]
         return SceneSamples(self.grids[idx], pick(self.z), pick(self.c), pick(self.y),
-                            pick(self.q_newton) if self.q_newton is not None else None)
+                            pick(self.extra) if self.extra is not None else None)
 
 
 @dataclass
@@ -75,17 +88,17 @@ class SceneNetTrainResult:
 
 
 def _batch(data: SceneSamples, scenes: np.ndarray, per_scene: int, rng: np.random.Generator):
-    zs, cs, ys, qs = [], [], [], []
+    zs, cs, ys, extras = [], [], [], []
     for s in scenes:
         n = len(data.y[s])
         pick = torch.as_tensor(rng.choice(n, per_scene, replace=n < per_scene))
         zs.append(data.z[s][pick])
         cs.append(data.c[s][pick])
         ys.append(data.y[s][pick])
-        if data.q_newton is not None:
-            qs.append(data.q_newton[s][pick])
-    q_newton = torch.stack(qs) if qs else None
-    return data.grids[torch.as_tensor(scenes)], torch.stack(zs), torch.stack(cs), torch.stack(ys), q_newton
+        if data.extra is not None:
+            extras.append(data.extra[s][pick])
+    extra = torch.stack(extras) if extras else None
+    return data.grids[torch.as_tensor(scenes)], torch.stack(zs), torch.stack(cs), torch.stack(ys), extra
 
 
 def predict(net, data: SceneSamples, chunk: int = 32) -> list[torch.Tensor]:
@@ -97,8 +110,7 @@ def predict(net, data: SceneSamples, chunk: int = 32) -> list[torch.Tensor]:
             feats = net.encode(data.grids[start : start + chunk])
             for k, f in enumerate(feats):
                 i = start + k
-                out.append(net.head_forward(f, data.z[i], data.c[i],
-                                            data.q_newton[i] if data.q_newton is not None else None))
+                out.append(net.head_forward(f, data.z[i], data.c[i], data.extra[i] if data.extra is not None else None))
     return out
 
 
@@ -120,8 +132,8 @@ def train_scene_net(net: nn.Module, data: SceneSamples, loss_fn, val_metric, cfg
     for step in bar:
         net.train()
         scenes = rng.choice(len(train), min(cfg.scenes_per_batch, len(train)), replace=False)
-        grids, z, c, y, q_newton = _batch(train, scenes, cfg.samples_per_scene, rng)
-        loss = loss_fn(net(grids, z, c, q_newton), y)
+        grids, z, c, y, extra = _batch(train, scenes, cfg.samples_per_scene, rng)
+        loss = loss_fn(net(grids, z, c, extra), y)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -138,6 +150,14 @@ def train_scene_net(net: nn.Module, data: SceneSamples, loss_fn, val_metric, cfg
 def distance_loss(pred: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     """MSE on d_min (metres), the paper's loss."""
     return ((pred - y) ** 2).mean()
+
+
+def distance_l1_loss(pred: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Mean absolute error on d_min (metres): the metric of the quality bar."""
+    return (pred - y).abs().mean()
+
+
+DISTANCE_LOSSES = {"mse": distance_loss, "l1": distance_l1_loss}
 
 
 def distance_val_metric(preds: list[torch.Tensor], ys: list[torch.Tensor]) -> float:
