@@ -102,6 +102,13 @@ class SceneHead(nn.Module):
         """Give an ``envelope_input`` head its scenario (``Scenario.envelope_torch``)."""
         self._scenario[:] = [scenario]
 
+    @property
+    def scenario(self):
+        """The scenario given by ``attach_envelope``."""
+        if not self._scenario:
+            raise RuntimeError("this head has no scenario: attach_envelope(scenario) first")
+        return self._scenario[0]
+
     def envelope_clearance(self, z: torch.Tensor, c: torch.Tensor, sdf: SignedDistanceField) -> torch.Tensor:
         """Clearance of D(z, c)'s envelope spheres in ``sdf``: min over spheres of (SDF at the
         centre - radius), metres, z's shape without its last axis; differentiable in z."""
@@ -112,7 +119,7 @@ class SceneHead(nn.Module):
         q = cvae.decode(z.to(device), c.to(device)).double().cpu()
         flat = q.reshape(-1, q.shape[-1])
         conditions = c.detach().double().cpu().numpy().reshape(len(flat), c.shape[-1])
-        centres, radii = self._scenario[0].envelope_torch(flat, conditions)
+        centres, radii = self.scenario.envelope_torch(flat, conditions)
         return sdf.envelope_min_distance_torch(centres, radii).to(z.device, z.dtype).reshape(z.shape[:-1])
 
     def newton_iterates(self, q_hat: np.ndarray, c: np.ndarray) -> np.ndarray:

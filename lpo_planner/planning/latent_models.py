@@ -13,7 +13,7 @@ float32, because a torch call on one sample costs ~0.3-1 ms of overhead for thes
 * ``NumpyDistanceGradient``: the distance head's value and its gradient with respect to z,
   back-propagated by hand through the head (ReLU) and, for a head that takes the decoded
   configuration, through the decoder (LeakyReLU); a head that takes the envelope clearance of
-  D(z, c) gets it and its gradient from torch.
+  D(z, c) gets it and its gradient from Pinocchio (``clearance``).
 
 Tests check each copy against its torch network.
 """
@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from ..clearance import EnvelopeClearance
 from ..networks.bundle import ScenarioModels
 from ..networks.scene_nets import ENVELOPE_INPUT_PER_M
 from ..sdf import SignedDistanceField
@@ -154,8 +155,8 @@ class NumpyDistanceGradient(_FoldedHead):
     """The distance head P(z_S, c, z) and grad_z P (paper eq. 2), one backward pass by hand.
 
     An ``envelope_input`` head also needs the scene's ``sdf``: its clearance input and that
-    input's gradient with respect to D(z, c) come from torch (forward kinematics of the
-    envelope spheres, float64), the rest from numpy."""
+    input's gradient with respect to D(z, c) come from Pinocchio (``clearance``), the rest from
+    numpy."""
 
     def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None,
                  sdf: SignedDistanceField | None = None) -> None:
@@ -166,18 +167,14 @@ class NumpyDistanceGradient(_FoldedHead):
                 raise ValueError("this distance head takes the envelope clearance: pass the scene's sdf")
             layers = [m for m in net.head if isinstance(m, torch.nn.Linear)]
             self.w_env = _f32(layers[0].weight.detach().double().numpy()[:, -1:].T * ENVELOPE_INPUT_PER_M)
-            self.sdf, self.c_np = sdf, c.detach().double().numpy().reshape(1, -1)
+            self.sdf = sdf
+            self.envelope = EnvelopeClearance(net.scenario, c.detach().double().numpy().reshape(-1))
 
     def _clearance(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Envelope clearance of q (n, nq), radians, in the scene, metres (n,), and its
         gradient with respect to q (n, nq), per radian."""
-        scenario = self.envelope_head._scenario[0]
-        qt = torch.as_tensor(q, dtype=torch.float64).requires_grad_(True)
-        with torch.enable_grad():
-            centres, radii = scenario.envelope_torch(qt, np.repeat(self.c_np, len(q), axis=0))
-            d = self.sdf.envelope_min_distance_torch(centres, radii)
-            (g,) = torch.autograd.grad(d.sum(), qt)
-        return d.detach().numpy(), g.numpy()
+        values, grads = zip(*(self.envelope(qi, self.sdf) for qi in q))
+        return np.array(values), np.stack(grads)
 
     def __call__(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """z (n, dz) -> predicted d_min (n,) in metres and its gradient (n, dz), float64."""
