@@ -7,7 +7,8 @@ Jacobian of the sphere's centre (the joint's world-aligned Jacobian, shifted to 
 
 ``Scenario.envelope_torch`` with ``SignedDistanceField.envelope_min_distance_torch`` computes the
 same in torch for batches (labels, training); for one configuration at a time, as the
-planner's distance head asks, this is about twenty times faster (README, Shipped models).
+planner's distance head asks, this is 14-20 times faster: 0.16-0.20 ms against 2.2-3.9 ms
+(``benchmarks/distance_heads/clearance_speed.txt``, 2-core AMD EPYC).
 """
 
 from __future__ import annotations
