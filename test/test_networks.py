@@ -197,8 +197,12 @@ def test_manifold_term_leaves_out_prior_decodes_on_request(dual, capsys):
     assert "--cvae-manifold-posterior-only needs --cvae-manifold-weight" in capsys.readouterr().err
 
 
-def test_tiny_distance_training_lowers_the_error(single):
-    # a synthetic, learnable target: d = first latent coordinate scaled by the grid's mean
+@pytest.mark.parametrize("loss", ["mse", "l1"])
+def test_tiny_distance_training_lowers_the_error(single, loss):
+    """The paper's MSE and the L1 loss (the bar's metric, ``SceneNetConfig.loss``) both learn a
+    synthetic, learnable target: d = first latent coordinate scaled by the grid's mean."""
+    from lpo_planner.training.scene_nets import DISTANCE_LOSSES
+
     gen = torch.Generator().manual_seed(0)
     grids = torch.rand(8, 32, 32, 32, generator=gen) * 0.5
     z = [torch.randn(40, 5, generator=gen) for _ in range(8)]
@@ -206,10 +210,21 @@ def test_tiny_distance_training_lowers_the_error(single):
     data = SceneSamples(grids, z, [torch.zeros(40, 0)] * 8, y)
     net = build_network("distance", single, hidden=(64, 64))
     cfg = SceneNetConfig(hidden=(64, 64), steps=150, scenes_per_batch=2, samples_per_scene=20, val_every=50,
-                         patience=100, lr=3e-3, val_fraction=0.25)
-    res = train_scene_net(net, data, distance_loss, distance_val_metric, cfg, "test", progress=False)
+                         patience=100, lr=3e-3, val_fraction=0.25, loss=loss)
+    res = train_scene_net(net, data, DISTANCE_LOSSES[cfg.loss], distance_val_metric, cfg, "test", progress=False)
     assert res.history[-1][1] < res.history[0][1]
     assert res.best_val < 0.05
+
+
+def test_distance_losses_are_what_they_say_and_unknown_ones_are_named():
+    from lpo_planner.training.scene_nets import DISTANCE_LOSSES
+
+    pred, target = torch.tensor([3.0, 0.0]), torch.tensor([0.0, 1.0])
+    assert DISTANCE_LOSSES["l1"](pred, target).item() == pytest.approx(2.0)
+    assert DISTANCE_LOSSES["mse"](pred, target).item() == pytest.approx(5.0)
+    assert DISTANCE_LOSSES["mse"] is distance_loss
+    with pytest.raises(ValueError, match="unknown distance loss 'huber'"):
+        SceneNetConfig(loss="huber")
 
 
 @pytest.mark.parametrize("decoded", [False, True])
@@ -422,25 +437,6 @@ def test_training_samples_carry_each_scenes_own_clearances(dual, capsys):
     assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
                  "--distance-envelope-input", "--paper-heads"]) == 2
     assert "--distance-envelope-input needs the D(z, c) heads" in capsys.readouterr().err
-
-
-def test_the_l1_distance_loss_trains_and_unknown_losses_are_named(single):
-    """``SceneNetConfig.loss = "l1"`` trains on the mean absolute error (the bar's metric)."""
-    from lpo_planner.training.scene_nets import DISTANCE_LOSSES
-
-    gen = torch.Generator().manual_seed(0)
-    grids = torch.rand(8, 32, 32, 32, generator=gen) * 0.5
-    z = [torch.randn(40, 5, generator=gen) for _ in range(8)]
-    y = [0.1 * zi[:, 0] + g.mean() for zi, g in zip(z, grids)]
-    cfg = SceneNetConfig(hidden=(64, 64), steps=150, scenes_per_batch=2, samples_per_scene=20, val_every=50,
-                         patience=100, lr=3e-3, val_fraction=0.25, loss="l1")
-    assert DISTANCE_LOSSES["l1"](torch.tensor([3.0, 0.0]), torch.tensor([0.0, 1.0])).item() == pytest.approx(2.0)
-    assert DISTANCE_LOSSES["mse"](torch.tensor([3.0, 0.0]), torch.tensor([0.0, 1.0])).item() == pytest.approx(5.0)
-    res = train_scene_net(build_network("distance", single, hidden=(64, 64)), SceneSamples(grids, z, [torch.zeros(40, 0)] * 8, y),
-                          DISTANCE_LOSSES[cfg.loss], distance_val_metric, cfg, "test", progress=False)
-    assert res.history[-1][1] < res.history[0][1] and res.best_val < 0.05
-    with pytest.raises(ValueError, match="unknown distance loss 'huber'"):
-        SceneNetConfig(loss="huber")
 
 
 def test_cached_validity_labels_share_one_array(tmp_path, single):
