@@ -124,6 +124,8 @@ class _FoldedHead:
         self.decoder = NumpyDecoder(cvae, c) if net.decoded_input else None
         self.w_q = _f32(w0[:, k:k + nq].T) if net.decoded_input else None
         self.w_newton = _f32(w0[:, k + nq:].T) if net.newton_steps else None
+        self.w_env = _f32(w0[:, k + nq:].T * ENVELOPE_INPUT_PER_M) if net.envelope_input else None
+        """An ``envelope_input`` head's first-layer weights of the clearance, per metre (1, width)."""
         self.w = [_f32(w0[:, :dz].T)] + [_f32(l.weight.detach().double().numpy().T) for l in layers[1:]]
         self.b = [_f32(layers[0].bias.detach().double().numpy() + w0[:, dz:k] @ const)] + [
             _f32(l.bias.detach().double().numpy()) for l in layers[1:]]
@@ -161,12 +163,10 @@ class NumpyDistanceGradient(_FoldedHead):
     def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None,
                  sdf: SignedDistanceField | None = None) -> None:
         super().__init__(net, features, c, cvae)
-        self.envelope_head = net if getattr(net, "envelope_input", False) else None
-        if self.envelope_head is not None:
+        self.envelope = None
+        if net.envelope_input:
             if sdf is None:
                 raise ValueError("this distance head takes the envelope clearance: pass the scene's sdf")
-            layers = [m for m in net.head if isinstance(m, torch.nn.Linear)]
-            self.w_env = _f32(layers[0].weight.detach().double().numpy()[:, -1:].T * ENVELOPE_INPUT_PER_M)
             self.sdf = sdf
             self.envelope = EnvelopeClearance(net.scenario, c.detach().double().numpy().reshape(-1))
 
@@ -184,7 +184,7 @@ class NumpyDistanceGradient(_FoldedHead):
         if self.decoder is not None:
             scaled = self.decoder(h, keep=dec_pre)
             extra = scaled @ self.w_q
-            if self.envelope_head is not None:
+            if self.envelope is not None:
                 dec = self.decoder
                 clearance, d_clearance = self._clearance(scaled.astype(np.float64) * dec.half_range + dec.centre)
                 extra = extra + _f32(clearance)[:, None] @ self.w_env
@@ -197,7 +197,7 @@ class NumpyDistanceGradient(_FoldedHead):
         grad = g_a0 @ self.w[0].T
         if self.decoder is not None:
             g_scaled = g_a0 @ self.w_q.T
-            if self.envelope_head is not None:  # through the clearance input: d/d scaled = half_range d/dq
+            if self.envelope is not None:  # through the clearance input: d/d scaled = half_range d/dq
                 g_scaled = g_scaled + (g_a0 @ self.w_env.T) * _f32(d_clearance * self.decoder.half_range)
             grad = grad + _leaky_mlp_backward(g_scaled, self.decoder.w, dec_pre, self.decoder.slope)
         return d[:, 0].astype(np.float64), grad.astype(np.float64)

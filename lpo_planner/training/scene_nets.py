@@ -162,7 +162,7 @@ DISTANCE_LOSSES = {"mse": distance_loss, "l1": distance_l1_loss}
 
 def distance_val_metric(preds: list[torch.Tensor], ys: list[torch.Tensor]) -> float:
     """Mean absolute error, metres."""
-    return float(torch.cat([(p - y).abs() for p, y in zip(preds, ys)]).mean())
+    return float(distance_l1_loss(torch.cat(preds), torch.cat(ys)))
 
 
 def validity_loss(logits: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
