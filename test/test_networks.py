@@ -359,7 +359,7 @@ def test_an_envelope_distance_head_takes_the_decodes_clearance_in_torch_numpy_an
     and the planner's numpy copy against torch); the setting survives save/load."""
     from lpo_planner.networks.bundle import load_models, save_network
     from lpo_planner.planning.latent_models import NumpyDistanceGradient
-    from lpo_planner.training.evaluate import true_d_min
+    from lpo_planner.data.generate import envelope_min_distance
 
     cvae = build_network("cvae", dual, hidden=(32, 32)).eval().requires_grad_(False)
     cfg = {"hidden": [16, 16], "decoded_input": dual.robot.nq, "envelope_input": True}
@@ -382,7 +382,7 @@ def test_an_envelope_distance_head_takes_the_decodes_clearance_in_torch_numpy_an
         given = net.head_forward(feats, z, cz, clearance).double().numpy()
         moved = net.head_forward(feats, z, cz, clearance + 0.1).double().numpy()
     # the clearance is the label's formula at the decode
-    assert np.allclose(clearance.double().numpy(), true_d_min(dual, sdf, q_hat, cz.double().numpy()), atol=1e-5)
+    assert np.allclose(clearance.double().numpy(), envelope_min_distance(dual, sdf, q_hat, cz.double().numpy()), atol=1e-5)
     zg = z.clone().requires_grad_(True)
     (g_clearance,) = torch.autograd.grad(net.envelope_clearance(zg, cz, sdf).sum(), zg)
     assert g_clearance.abs().max() > 1e-3  # the clearance moves with z: the test sees its chain

@@ -17,7 +17,7 @@ from lpo_planner.constraints import project
 from lpo_planner.networks.bundle import load_models
 from lpo_planner.scenarios import load_scenario
 from lpo_planner.sdf import SignedDistanceField
-from lpo_planner.training.evaluate import true_d_min
+from lpo_planner.data.generate import envelope_min_distance
 from lpo_planner.training.scene_data import load_scene_set
 
 WEIGHTS = (0.25, 0.5, 0.75)
@@ -38,7 +38,7 @@ if __name__ == "__main__":
             q_dec = cvae.decode(z, ct).double().numpy()
             feat = models.distance.encode(torch.as_tensor(scenes.sdf_m[s][None]))[0]
             pred = models.distance.head_forward(feat, z, ct, sdf=sdf).numpy()
-        d_dec = true_d_min(scenario, sdf, q_dec, cs.reshape(len(qs), -1))
+        d_dec = envelope_min_distance(scenario, sdf, q_dec, cs.reshape(len(qs), -1))
         err_net.append(np.abs(pred - ds))
         err_dec.append(np.abs(d_dec - ds))
         sign_dec.append((d_dec < 0) == (ds < 0))
@@ -46,7 +46,7 @@ if __name__ == "__main__":
         if s < 30:
             cond = [c if con.condition_dim else con.default_condition for c in cs]
             q_proj = np.stack([project(con, a, c, validate=False).q for a, c in zip(q_dec, cond)])
-            d_proj = true_d_min(scenario, sdf, q_proj, cs.reshape(len(qs), -1))
+            d_proj = envelope_min_distance(scenario, sdf, q_proj, cs.reshape(len(qs), -1))
             err_proj.append(np.abs(d_proj - ds))
             sign_proj.append((d_proj < 0) == (ds < 0))
     cat = np.concatenate

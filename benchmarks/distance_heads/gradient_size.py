@@ -15,7 +15,7 @@ from lpo_planner.constraints import project
 from lpo_planner.networks.bundle import load_models
 from lpo_planner.scenarios import load_scenario
 from lpo_planner.sdf import SignedDistanceField
-from lpo_planner.training.evaluate import true_d_min
+from lpo_planner.data.generate import envelope_min_distance
 from lpo_planner.training.scene_data import load_scene_set
 
 GAMMAS = (0.2, 0.4, 0.8)
@@ -46,7 +46,7 @@ if __name__ == "__main__":
                 for a, b, c in zip(q0, q1, cs[rows]):
                     ra, rb = project(con, a, c, validate=False), project(con, b, c, validate=False)
                     if ra.converged and rb.converged:
-                        da, db = true_d_min(scenario, sdf, np.stack([ra.q, rb.q]), np.stack([c, c]))
+                        da, db = envelope_min_distance(scenario, sdf, np.stack([ra.q, rb.q]), np.stack([c, c]))
                         raised[gamma][0] += int(db > da)
                         raised[gamma][1] += 1
         print(f"{label:10s} median |grad| {np.median(norms):.3f} (90th {np.percentile(norms, 90):.3f}); one step raises "

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from ..constraints import project
+from ..data.generate import envelope_min_distance
 from ..scenarios import Scenario
 from ..sdf import SignedDistanceField
 
@@ -67,13 +68,6 @@ def evaluate_validity(logits: np.ndarray, labels: np.ndarray) -> dict:
     }
 
 
-def true_d_min(scenario: Scenario, sdf: SignedDistanceField, q: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Exact envelope d_min (metres) of configurations q (B, nq) with conditions c (B, l)."""
-    with torch.no_grad():
-        centres, radii = scenario.envelope_torch(torch.as_tensor(q, dtype=torch.float64), c)
-    return sdf.envelope_min_distance(centres.numpy(), radii.numpy())
-
-
 def evaluate_distance(scenario: Scenario, cvae, dist_net, scenes, gamma: float = 0.8, grad_samples_per_scene: int = 10) -> dict:
     """MAE, sign agreement and the gradient-step check over test scenes.
 
@@ -105,7 +99,7 @@ def evaluate_distance(scenario: Scenario, cvae, dist_net, scenes, gamma: float =
             ra, rb = project(con, a, cc, validate=False), project(con, b, cc, validate=False)
             if not (ra.converged and rb.converged):
                 continue
-            da, db = true_d_min(scenario, sdf, np.stack([ra.q, rb.q]), np.stack([c, c]).reshape(2, -1))
+            da, db = envelope_min_distance(scenario, sdf, np.stack([ra.q, rb.q]), np.stack([c, c]).reshape(2, -1))
             tried += 1
             improved += db > da
     err = np.concatenate(errors)
