@@ -203,7 +203,8 @@ def test_lcbirrt_options_reject_out_of_range_values():
     for bad, match in ((dict(stuck_local_rad=-0.1), "stuck_local_rad"), (dict(p_stuck_local=1.5), "p_stuck_local"),
                        (dict(stuck_ratio=-1.0), "stuck_ratio"), (dict(interval=-1), "interval"),
                        (dict(gamma=0.0), "gamma"), (dict(latent_step=1.0), "latent_step"),
-                       (dict(fallback_replans=-1), "fallback_replans"), (dict(fallback_replans=2.5), "fallback_replans")):
+                       (dict(fallback_replans=-1), "fallback_replans"), (dict(fallback_replans=2.5), "fallback_replans"),
+                       (dict(fallback_stall_iterations=-1), "fallback_stall_iterations")):
         with pytest.raises(ValueError, match=match):
             LCBiRRTOptions(**bad)
     assert LCBiRRTOptions(stuck_local_rad=0.0).stuck_local_rad == 0.0  # 0: uniform targets only
@@ -225,6 +226,24 @@ def test_many_replans_hand_the_search_to_the_configuration_space_fallback(setup)
     planner.options.fallback_replans = 0
     again = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
     assert not again.fallback and np.array_equal(again.path, paper.path)  # the default did not act on this run
+
+
+def test_a_stalled_latent_search_hands_over_to_the_configuration_space_fallback(setup):
+    """fallback_stall_iterations: that many iterations without a Reached event (the trees
+    meeting in latent space) also start CBiRRT2; the path passes the same verification."""
+    scenario, _ = setup
+    problem, planner = _planner(setup, 5)
+    planner.options.fallback_replans = 0
+    paper = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert paper.success and paper.iterations > 2 and not paper.fallback
+    planner.options.fallback_stall_iterations = 1
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert result.status is PlanStatus.SOLVED, result.message
+    assert result.fallback and "after 1 iterations without the trees meeting" in result.message
+    independent_check(scenario, problem, result.path)
+    planner.options.fallback_stall_iterations = 10**9
+    again = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert not again.fallback and np.array_equal(again.path, paper.path)
 
 
 def test_residual_moves_start_from_the_configuration_rather_than_its_reconstruction(setup):

@@ -403,7 +403,7 @@ def sample_distance_labels(
 # ------------------------------------------------------------------------------ files
 
 
-def _save_npz_atomic(path: Path, arrays: dict) -> None:
+def save_npz_atomic(path: Path, arrays: dict) -> None:
     """np.savez_compressed to a temporary name in the same folder, then os.replace."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -568,7 +568,7 @@ def _scene_job(args: tuple[str, int, int, int, str, int]) -> dict:
     if kind == "test":
         arrays |= {"condition": np.asarray(problem.condition, dtype=np.float64), "start": problem.start,
                    "goal": problem.goal, "direct_path_collides": np.bool_(problem.direct_path_collides)}
-    _save_npz_atomic(Path(path), arrays)
+    save_npz_atomic(Path(path), arrays)
     return {"name": name, "problem_s": t_problem, "total_s": time.perf_counter() - t0} | _label_stats(labels)
 
 
@@ -664,7 +664,7 @@ def generate(config: GenerateConfig) -> GenerateResult:
                     bar.close()
                 q = np.concatenate([parts[k][0] for k in sorted(parts)])
                 c = np.concatenate([parts[k][1] for k in sorted(parts)])
-                _save_npz_atomic(manifold_path, {
+                save_npz_atomic(manifold_path, {
                     "format_version": np.int64(FORMAT_VERSION), "q": q, "c": c,
                     "scenario": np.str_(config.scenario), "seed": np.int64(config.seed),
                     "size": np.int64(config.size), "samples_per_condition": np.int64(SAMPLES_PER_CONDITION),

@@ -99,6 +99,13 @@ class LCBiRRTOptions(PlannerOptions):
             dropped and CBiRRT2 plans from start and goal for the rest of the time limit
             (``PlanResult.fallback`` says so). 0 disables it (the paper's algorithm); None takes
             the scenario's measured default, ``FALLBACK_REPLANS`` (benchmarks/fallback/).
+        fallback_stall_iterations: our addition, off by default (0). After this many iterations
+            without a Reached event (the trees meeting in latent space) the same fallback
+            starts; it catches searches whose trees grow without meeting, which the replan count
+            never sees. 300 on panda_dual_orientation (all 100 problems, seeds 0-3, 5 s, paired,
+            2-core CPU; benchmarks/fallback/stall_trigger_dual_orientation.txt): solved 390 of
+            400 with and without it (the latent-6 networks shipped before), 388 and 388 (the
+            latent-9 networks shipped now), mean time 0.98x both: a tie, so it stays off.
         residual_moves: our addition, off by default. MoveNodeZ of an edge interpolant q_j
             applies the decoder's change D(z) - D(E(q_j)) to q_j instead of jumping to the
             CVAE's reconstruction of it (see ``_move_node_z``).
@@ -125,6 +132,7 @@ class LCBiRRTOptions(PlannerOptions):
     stuck_local_rad: float = 0.25
     p_stuck_local: float = 0.5
     fallback_replans: int | None = None
+    fallback_stall_iterations: int = 0
     residual_moves: bool = False
     skip_endpoint_repairs: bool = False
     endpoint_steps: float = 1.5
@@ -136,6 +144,8 @@ class LCBiRRTOptions(PlannerOptions):
         if self.fallback_replans is not None and (int(self.fallback_replans) != self.fallback_replans
                                                   or self.fallback_replans < 0):
             raise ValueError(f"fallback_replans must be an integer >= 0, got {self.fallback_replans!r}")
+        if int(self.fallback_stall_iterations) != self.fallback_stall_iterations or self.fallback_stall_iterations < 0:
+            raise ValueError(f"fallback_stall_iterations must be an integer >= 0, got {self.fallback_stall_iterations!r}")
         if not self.stuck_local_rad >= 0 or not 0 <= self.p_stuck_local <= 1:
             raise ValueError(f"stuck_local_rad must be >= 0 and p_stuck_local in [0, 1], got "
                              f"{self.stuck_local_rad}, {self.p_stuck_local}")
@@ -486,14 +496,13 @@ class LCBiRRT(Planner):
             ctx.stats.check_time_s += time.perf_counter() - t0
 
     # ---------------------------------------------------------------------------- search
-    def _fallback(self, ctx: SearchContext) -> SearchOutcome:
+    def _fallback(self, ctx: SearchContext, reason: str) -> SearchOutcome:
         """CBiRRT2 from start and goal for the rest of the time limit (``fallback_replans``)."""
         ctx.stats.fallback = True
-        replans = ctx.stats.replans
         shared = {f.name: getattr(self.options, f.name) for f in fields(PlannerOptions)}
         fallback = CBiRRT2(self.scenario, self.boxes, CBiRRT2Options(**shared, step_rad=self.options.q_step_rad))
         out = fallback._search(ctx)
-        return SearchOutcome(out.path, f"configuration-space fallback (CBiRRT2) after {replans} replans: {out.message}")
+        return SearchOutcome(out.path, f"configuration-space fallback (CBiRRT2) after {reason}: {out.message}")
 
     def _search(self, ctx: SearchContext) -> SearchOutcome:
         o, rng, bound = self.options, ctx.rng, self._bound
@@ -507,9 +516,12 @@ class LCBiRRT(Planner):
             return SearchOutcome(path, message)
 
         fallback_after = FALLBACK_REPLANS.get(self.scenario.name, 0) if o.fallback_replans is None else o.fallback_replans
+        stall_after, last_reached = o.fallback_stall_iterations, 0
         while not ctx.expired():
             if 0 < fallback_after <= ctx.stats.replans:
-                return self._fallback(ctx)
+                return self._fallback(ctx, f"{ctx.stats.replans} replans")
+            if 0 < stall_after <= ctx.stats.iterations - last_reached:
+                return self._fallback(ctx, f"{stall_after} iterations without the trees meeting")
             ctx.stats.iterations += 1
             if rng.random() < o.goal_bias:
                 u_rand = t_b.u[0]
@@ -521,7 +533,7 @@ class LCBiRRT(Planner):
                 while res is Extend.ADVANCED and not ctx.expired():
                     res, i_b = self._extend_z(t_b, t_a.u[i_a])
                 if res is Extend.REACHED:
-                    reached_events += 1
+                    reached_events, last_reached = reached_events + 1, ctx.stats.iterations
                     lpo = o.interval > 0 and reached_events % o.interval == 0
                     connected = True
                     for tree, other, i_end in ((t_a, t_b, i_a), (t_b, t_a, i_b)):

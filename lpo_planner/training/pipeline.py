@@ -18,7 +18,7 @@ import torch
 from tqdm import tqdm
 
 from ..bench.timing import machine_description
-from ..data.generate import code_version, load_manifold
+from ..data.generate import code_version, load_manifold, save_npz_atomic
 from ..networks.bundle import CARD_FILE, build_network, load_network, save_network
 from ..scenarios import Scenario
 from ..sdf import SignedDistanceField
@@ -66,9 +66,10 @@ def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str
                 return [(z[a:b], c[a:b], valid[a:b]) for a, b in zip(offs[:-1], offs[1:])]
     labels = validity_labels_for_scenes(scenario, cvae, _cvae_config(cvae), scenes.seeds, scenes.boxes, cfg.validity_labels_per_class,
                                         cfg.workers, desc=f"validity labels ({kind})")
-    np.savez_compressed(path, cvae_key=key, counts=np.array([len(l.valid) for l in labels]),
-                        z=np.concatenate([l.z for l in labels]), c=np.concatenate([l.c for l in labels]),
-                        valid=np.concatenate([l.valid for l in labels]))
+    # atomic: two trainings on one data folder (different CVAEs) must not leave a torn cache
+    save_npz_atomic(path, dict(cvae_key=key, counts=np.array([len(l.valid) for l in labels]),
+                               z=np.concatenate([l.z for l in labels]), c=np.concatenate([l.c for l in labels]),
+                               valid=np.concatenate([l.valid for l in labels])))
     return [(l.z, l.c, l.valid) for l in labels]
 
 
