@@ -445,7 +445,8 @@ def test_cached_validity_labels_share_one_array(tmp_path, single):
     from lpo_planner.training.pipeline import TrainConfig, _validity_labels
 
     cvae = build_network("cvae", single, hidden=(8,))
-    key = float(sum(p.double().sum() for p in cvae.parameters()))
+    with torch.no_grad():
+        key = float(sum(p.double().sum() for p in cvae.parameters()))
     counts = np.array([3, 2, 4])
     n = int(counts.sum())
     np.savez_compressed(tmp_path / "validity_train.npz", cvae_key=key, counts=counts,
