@@ -26,7 +26,7 @@ GEN_panda_orientation := --scenes 2000
 GEN_panda_dual := --size 50000 --scenes 2000
 GEN_panda_dual_orientation := --size 50000 --scenes 2000
 TRAIN_panda_orientation := --validity-steps 6000 --distance-steps 16000 --distance-loss l1
-TRAIN_panda_dual := --cvae-steps 40000 --cvae-latent 11 --cvae-beta 0.03 --validity-steps 12000 --distance-steps 8000 --distance-loss l1
+TRAIN_panda_dual := --cvae-steps 40000 --cvae-latent 13 --cvae-beta 0.03 --validity-steps 12000 --distance-steps 8000 --distance-loss l1
 TRAIN_panda_dual_orientation := --cvae-steps 40000 --cvae-latent 9 --validity-steps 12000 --distance-steps 8000 --distance-loss l1
 models: setup
 	for s in $(SCENARIOS); do \
