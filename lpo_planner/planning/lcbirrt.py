@@ -102,10 +102,11 @@ class LCBiRRTOptions(PlannerOptions):
         fallback_stall_iterations: our addition, off by default (0). After this many iterations
             without a Reached event (the trees meeting in latent space) the same fallback
             starts; it catches searches whose trees grow without meeting, which the replan count
-            never sees. 300 on panda_dual_orientation (all 100 problems, seeds 0-3, 5 s, paired,
-            2-core CPU; benchmarks/fallback/stall_trigger_dual_orientation.txt): solved 390 of
-            400 with and without it (the latent-6 networks shipped before), 388 and 388 (the
-            latent-9 networks shipped now), mean time 0.98x both: a tie, so it stays off.
+            never sees. Measured with 300 on panda_dual_orientation (all 100 problems, seeds
+            0-3, 5 s, paired, 2-core CPU; benchmarks/fallback/stall_trigger_dual_orientation.txt):
+            solved 390 of 400 with and without it (the latent-6 networks shipped before), 388
+            and 388 (the latent-9 networks shipped now), mean time 0.98x both: a tie, so it
+            stays off.
         residual_moves: our addition, off by default. MoveNodeZ of an edge interpolant q_j
             applies the decoder's change D(z) - D(E(q_j)) to q_j instead of jumping to the
             CVAE's reconstruction of it (see ``_move_node_z``).
@@ -497,7 +498,8 @@ class LCBiRRT(Planner):
 
     # ---------------------------------------------------------------------------- search
     def _fallback(self, ctx: SearchContext, reason: str) -> SearchOutcome:
-        """CBiRRT2 from start and goal for the rest of the time limit (``fallback_replans``)."""
+        """CBiRRT2 from start and goal for the rest of the time limit (``fallback_replans`` or
+        ``fallback_stall_iterations`` fired; ``reason`` says which, for the result's message)."""
         ctx.stats.fallback = True
         shared = {f.name: getattr(self.options, f.name) for f in fields(PlannerOptions)}
         fallback = CBiRRT2(self.scenario, self.boxes, CBiRRT2Options(**shared, step_rad=self.options.q_step_rad))
