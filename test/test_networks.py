@@ -442,11 +442,10 @@ def test_training_samples_carry_each_scenes_own_clearances(dual, capsys):
 def test_cached_validity_labels_share_one_array(tmp_path, single):
     """Cached labels are sliced from one array per field: reading the npz field once per scene
     kept a full decompressed copy alive per slice (2000 scenes ran out of 24 GB)."""
-    from lpo_planner.training.pipeline import TrainConfig, _validity_labels
+    from lpo_planner.training.pipeline import TrainConfig, _validity_labels, cvae_cache_key
 
     cvae = build_network("cvae", single, hidden=(8,))
-    with torch.no_grad():
-        key = float(sum(p.double().sum() for p in cvae.parameters()))
+    key = cvae_cache_key(cvae)
     counts = np.array([3, 2, 4])
     n = int(counts.sum())
     np.savez_compressed(tmp_path / "validity_train.npz", cvae_key=key, counts=counts,

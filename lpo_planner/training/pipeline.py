@@ -51,10 +51,15 @@ def _cvae_config(cvae) -> dict:
     return {"hidden": [layer.out_features for layer in cvae.encoder.layers], "latent_dim": cvae.latent_dim}
 
 
+def cvae_cache_key(cvae) -> float:
+    """The validity-label cache's key of a CVAE: the sum of its weights (float64)."""
+    with torch.no_grad():
+        return float(sum(p.double().sum() for p in cvae.parameters()))
+
+
 def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str, cfg: TrainConfig):
     """Labels of every scene, cached in ``data_dir/validity_<kind>.npz`` keyed by the CVAE."""
-    with torch.no_grad():
-        key = float(sum(p.double().sum() for p in cvae.parameters()))
+    key = cvae_cache_key(cvae)
     path = data_dir / f"validity_{kind}.npz"
     if path.is_file():
         with np.load(path, allow_pickle=False) as f:
