@@ -197,6 +197,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             if not value >= 0:
                 raise ValueError(f"--cvae-{attr.replace('_', '-')} must be >= 0, got {value}")
             setattr(cfg.cvae, attr, value)
+    if args.cvae_mmd_conditional:
+        if not cfg.cvae.mmd_weight:
+            raise ValueError("--cvae-mmd-conditional needs --cvae-mmd-weight > 0")
+        cfg.cvae.mmd_conditional = True
     if args.encoder is not None:
         cfg.validity.encoder = cfg.distance.encoder = args.encoder
     if args.paper_heads:
@@ -369,6 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="weight of the latent cycle term ||E(D(z, c), c) - z||^2 on z ~ N(0, I) (default 0)")
     p.add_argument("--cvae-mmd-weight", type=float,
                    help="weight of an MMD term between the posterior samples and N(0, I) (default 0)")
+    p.add_argument("--cvae-mmd-conditional", action="store_true",
+                   help="the MMD term compares (z, c) pairs, so that z is also independent of the condition")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")
     p.add_argument("--distance-features", type=int, help="SDF-encoder feature size (default 16, the paper's)")
     p.add_argument("--encoder", choices=["conv", "mlp"], help="grid encoders: conv (default, compact) or mlp (the paper's)")

@@ -522,3 +522,29 @@ def test_mmd_term_tells_a_shifted_posterior_and_training_pulls_it_to_the_prior(d
     assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
                  "--cvae-mmd-weight", "-1"]) == 2
     assert "--cvae-mmd-weight must be >= 0" in capsys.readouterr().err
+
+
+def test_conditional_mmd_tells_a_latent_that_encodes_the_condition(dual, capsys):
+    """Two latents, both N(0, I) in aggregate: one independent of c, one whose direction 3 is
+    nearly a function of c (what the residual + MMD CVAEs learn on the closed chain). The
+    aggregate MMD^2 cannot tell them apart; the paired MMD^2 of (z, c) against (prior, c) can, and
+    it is near 0 for the independent latent. The CLI refuses the flag without an MMD weight."""
+    from lpo_planner.cli import main
+    from lpo_planner.training.cvae import mmd2
+
+    gen = torch.Generator().manual_seed(0)
+    indep, dep, aggregate = [], [], []
+    for _ in range(5):
+        c = torch.randn(1024, 3, generator=gen)
+        cs = (c - c.mean(0)) / c.std(0)
+        prior, z = torch.randn(1024, 13, generator=gen), torch.randn(1024, 13, generator=gen)
+        encodes = z.clone()
+        encodes[:, 3] = 0.99 * c.sum(1) / 3 ** 0.5 + 0.14 * z[:, 3]
+        indep.append(mmd2(torch.cat([z, cs], 1), torch.cat([prior, cs], 1), paired=True).item())
+        dep.append(mmd2(torch.cat([encodes, cs], 1), torch.cat([prior, cs], 1), paired=True).item())
+        aggregate.append(mmd2(encodes, prior).item())
+    assert abs(np.mean(indep)) < 0.0002 and abs(np.mean(aggregate)) < 0.0002, (indep, aggregate)
+    assert min(dep) > 0.0005 > max(indep), (dep, indep)
+    assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
+                 "--cvae-mmd-conditional"]) == 2
+    assert "--cvae-mmd-conditional needs --cvae-mmd-weight > 0" in capsys.readouterr().err

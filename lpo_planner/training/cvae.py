@@ -14,6 +14,9 @@ penalty of Tolstikhin et al. 2018): the aggregate posterior must cover the prior
 planner's prior draws land where the data are encoded. Without it, the residual on prior
 decodes moves the data to the prior's tail in one latent direction (mean -2.2, std 0.4 at
 KL weight 0.03) and gathers the decodes of the rest of the prior in a safe, small cluster.
+The aggregate posterior can match N(0, I) while each condition's posterior sits in a part of it
+(z then encodes c too): the planner draws z ~ N(0, I) for one c, so ``mmd_conditional`` compares
+(z, c) pairs, which asks for q(z | c) = N(0, I) for every c.
 """
 
 from __future__ import annotations
@@ -56,6 +59,10 @@ class CVAEConfig:
     """Weight of the latent cycle term (module docstring; our addition, 0: the paper's loss)."""
     mmd_weight: float = 0.0
     """Weight of the aggregate-posterior MMD term (module docstring; our addition, 0: the paper's loss)."""
+    mmd_conditional: bool = False
+    """Compare (z, c) pairs instead of z alone: MMD^2 between (posterior sample, c) and (prior draw,
+    c) over the batch, c standardised per batch, so that z must also be independent of c (module
+    docstring)."""
     latent_dim: int | None = None
     """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
     closed chain better (README, Shipped models)."""
@@ -95,23 +102,33 @@ def _cycle_term(net: CVAE, c: torch.Tensor, generator: torch.Generator | None = 
     return ((mu - z) ** 2).sum(-1).mean()
 
 
-def mmd2(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """Unbiased MMD^2 between samples x (n, d) and y (m, d), inverse multiquadratic kernel, C = 2 d."""
+def mmd2(x: torch.Tensor, y: torch.Tensor, paired: bool = False) -> torch.Tensor:
+    """Unbiased MMD^2 between samples x (n, d) and y (m, d), inverse multiquadratic kernel, C = 2 d.
+    ``paired``: row i of x and of y share a part (the condition), so the cross term leaves out
+    the pairs (i, i) as well (n = m)."""
     n, m, d = x.shape[0], y.shape[0], x.shape[1]
     kernel = lambda a, b: (2.0 * d) / (2.0 * d + torch.cdist(a, b) ** 2)
-    kxx, kyy = kernel(x, x), kernel(y, y)
+    kxx, kyy, kxy = kernel(x, x), kernel(y, y), kernel(x, y)
+    cross = (kxy.sum() - kxy.diagonal().sum()) / (n * (n - 1)) if paired else kxy.mean()
     return ((kxx.sum() - kxx.diagonal().sum()) / (n * (n - 1)) + (kyy.sum() - kyy.diagonal().sum()) / (m * (m - 1))
-            - 2.0 * kernel(x, y).mean())
+            - 2.0 * cross)
 
 
-def _mmd_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-    """MMD^2 between reparameterised posterior samples of a batch and as many prior draws."""
+def _mmd_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None,
+              conditional: bool = False) -> torch.Tensor:
+    """MMD^2 between reparameterised posterior samples of a batch (n, z_dim) and as many prior
+    draws; ``conditional``: between the pairs (sample, c) and (draw, c), c (n, c_dim)
+    standardised over the batch."""
     if generator is not None:
         generator.manual_seed(2)  # the same validation draws every time
     mu, logvar = net.encode(q, c)
     eps = torch.randn(mu.shape, generator=generator, device=mu.device)
     prior = torch.randn(mu.shape, generator=generator, device=mu.device)
-    return mmd2(mu + eps * torch.exp(0.5 * logvar), prior)
+    posterior = mu + eps * torch.exp(0.5 * logvar)
+    if conditional:
+        cs = (c - c.mean(dim=0)) / (c.std(dim=0) + 1e-6)
+        return mmd2(torch.cat([posterior, cs], dim=1), torch.cat([prior, cs], dim=1), paired=True)
+    return mmd2(posterior, prior)
 
 
 def _added_terms(net: CVAE, cfg: CVAEConfig, residual: ManifoldResidual | None, q: torch.Tensor, c: torch.Tensor,
@@ -124,7 +141,7 @@ def _added_terms(net: CVAE, cfg: CVAEConfig, residual: ManifoldResidual | None, 
     if cfg.cycle_weight > 0:
         total = total + cfg.cycle_weight * _cycle_term(net, c, generator)
     if cfg.mmd_weight > 0:
-        total = total + cfg.mmd_weight * _mmd_term(net, q[:mmd_rows], c[:mmd_rows], generator)
+        total = total + cfg.mmd_weight * _mmd_term(net, q[:mmd_rows], c[:mmd_rows], generator, cfg.mmd_conditional)
     return total
 
 
