@@ -191,7 +191,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         if not cfg.cvae.manifold_weight:
             raise ValueError("--cvae-manifold-posterior-only needs --cvae-manifold-weight > 0")
         cfg.cvae.manifold_prior = False
-    for attr in ("cycle_weight", "mmd_weight"):
+    for attr in ("cycle_weight", "mmd_weight", "marginal_weight"):
         value = getattr(args, f"cvae_{attr}")
         if value is not None:
             if not value >= 0:
@@ -373,6 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="weight of the latent cycle term ||E(D(z, c), c) - z||^2 on z ~ N(0, I) (default 0)")
     p.add_argument("--cvae-mmd-weight", type=float,
                    help="weight of an MMD term between the posterior samples and N(0, I) (default 0)")
+    p.add_argument("--cvae-marginal-weight", type=float,
+                   help="weight of a term that gives every latent direction of the posterior samples mean 0 and variance 1 (default 0)")
     p.add_argument("--cvae-mmd-conditional", action="store_true",
                    help="the MMD term compares (z, c) pairs, so that z is also independent of the condition")
     p.add_argument("--validity-features", type=int, help="voxel-encoder feature size (default 4, the reference's)")

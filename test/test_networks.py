@@ -548,3 +548,32 @@ def test_conditional_mmd_tells_a_latent_that_encodes_the_condition(dual, capsys)
     assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
                  "--cvae-mmd-conditional"]) == 2
     assert "--cvae-mmd-conditional needs --cvae-mmd-weight > 0" in capsys.readouterr().err
+
+
+def test_marginal_term_sees_one_collapsed_latent_direction(dual, capsys):
+    """Posterior samples N(0, I) in 13 directions score near 0; the same with one direction
+    collapsed to a point (what a residual + MMD CVAE learned on the closed chain) score about 1,
+    where the aggregate MMD^2 barely moves. The CLI refuses a negative weight."""
+    from lpo_planner.cli import main
+    from lpo_planner.training.cvae import _marginal_term, mmd2
+
+    class Fixed:  # an encoder that returns given posterior means and log-variances
+        def __init__(self, mu, logvar):
+            self.mu, self.logvar = mu, logvar
+
+        def encode(self, q, c):
+            return self.mu, self.logvar
+
+    gen = torch.Generator().manual_seed(0)
+    mu = torch.randn(1024, 13, generator=gen)
+    collapsed = mu.clone()
+    collapsed[:, 9] = 0.0
+    tiny = torch.full((1024, 13), -30.0)  # posterior sd ~ 3e-7: the samples are the means
+    good = _marginal_term(Fixed(mu, tiny), None, None, torch.Generator()).item()
+    bad = _marginal_term(Fixed(collapsed, tiny), None, None, torch.Generator()).item()
+    assert good < 0.1 < 0.9 < bad < 1.1, (good, bad)
+    prior = torch.randn(1024, 13, generator=gen)
+    assert mmd2(collapsed, prior).item() < 0.02
+    assert main(["train", "--scenario", dual.name, "--data", "nowhere", "--out", "nowhere",
+                 "--cvae-marginal-weight", "-1"]) == 2
+    assert "--cvae-marginal-weight must be >= 0" in capsys.readouterr().err

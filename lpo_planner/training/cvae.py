@@ -63,6 +63,11 @@ class CVAEConfig:
     """Compare (z, c) pairs instead of z alone: MMD^2 between (posterior sample, c) and (prior draw,
     c) over the batch, c standardised per batch, so that z must also be independent of c (module
     docstring)."""
+    marginal_weight: float = 0.0
+    """Weight of a per-direction moment term on the batch's posterior samples, sum over directions
+    of mean^2 + (variance - 1)^2 (our addition, 0: off). The MMD kernel is too wide to see one
+    direction of 13 collapsed to a point, which the residual CVAEs use to tell data from prior
+    draws (README, Shipped models)."""
     latent_dim: int | None = None
     """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
     closed chain better (README, Shipped models)."""
@@ -131,6 +136,16 @@ def _mmd_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Gene
     return mmd2(posterior, prior)
 
 
+def _marginal_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    """Sum over latent directions of mean^2 + (variance - 1)^2 of the batch's reparameterised
+    posterior samples (n, z_dim): 0 when every marginal has N(0, 1)'s first two moments."""
+    if generator is not None:
+        generator.manual_seed(3)
+    mu, logvar = net.encode(q, c)
+    z = mu + torch.randn(mu.shape, generator=generator, device=mu.device) * torch.exp(0.5 * logvar)
+    return (z.mean(dim=0) ** 2 + (z.var(dim=0) - 1.0) ** 2).sum()
+
+
 def _added_terms(net: CVAE, cfg: CVAEConfig, residual: ManifoldResidual | None, q: torch.Tensor, c: torch.Tensor,
                  generator: torch.Generator | None = None, mmd_rows: int | None = None) -> torch.Tensor | float:
     """The weighted sum of the loss terms that ``cfg`` switches on (our additions; 0 for the paper's
@@ -142,6 +157,8 @@ def _added_terms(net: CVAE, cfg: CVAEConfig, residual: ManifoldResidual | None, 
         total = total + cfg.cycle_weight * _cycle_term(net, c, generator)
     if cfg.mmd_weight > 0:
         total = total + cfg.mmd_weight * _mmd_term(net, q[:mmd_rows], c[:mmd_rows], generator, cfg.mmd_conditional)
+    if cfg.marginal_weight > 0:
+        total = total + cfg.marginal_weight * _marginal_term(net, q, c, generator)
     return total
 
 
