@@ -16,7 +16,9 @@ decodes moves the data to the prior's tail in one latent direction (mean -2.2, s
 KL weight 0.03) and gathers the decodes of the rest of the prior in a safe, small cluster.
 The aggregate posterior can match N(0, I) while each condition's posterior sits in a part of it
 (z then encodes c too): the planner draws z ~ N(0, I) for one c, so ``mmd_conditional`` compares
-(z, c) pairs, which asks for q(z | c) = N(0, I) for every c.
+(z, c) pairs, which asks for q(z | c) = N(0, I) for every c. With ``marginal_weight`` w > 0 the
+loss also has w * sum over latent directions of (mean^2 + (variance - 1)^2) of the posterior
+samples: the MMD kernel is too wide to see one direction collapsed to a point.
 """
 
 from __future__ import annotations
@@ -119,17 +121,23 @@ def mmd2(x: torch.Tensor, y: torch.Tensor, paired: bool = False) -> torch.Tensor
             - 2.0 * cross)
 
 
+def _posterior_samples(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None,
+                       seed: int) -> torch.Tensor:
+    """Reparameterised posterior samples (n, z_dim) of a batch; with ``generator`` (validation) it
+    is reseeded with ``seed`` first, so that every validation draws the same noise."""
+    if generator is not None:
+        generator.manual_seed(seed)
+    mu, logvar = net.encode(q, c)
+    return mu + torch.randn(mu.shape, generator=generator, device=mu.device) * torch.exp(0.5 * logvar)
+
+
 def _mmd_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None,
               conditional: bool = False) -> torch.Tensor:
     """MMD^2 between reparameterised posterior samples of a batch (n, z_dim) and as many prior
     draws; ``conditional``: between the pairs (sample, c) and (draw, c), c (n, c_dim)
     standardised over the batch."""
-    if generator is not None:
-        generator.manual_seed(2)  # the same validation draws every time
-    mu, logvar = net.encode(q, c)
-    eps = torch.randn(mu.shape, generator=generator, device=mu.device)
-    prior = torch.randn(mu.shape, generator=generator, device=mu.device)
-    posterior = mu + eps * torch.exp(0.5 * logvar)
+    posterior = _posterior_samples(net, q, c, generator, seed=2)
+    prior = torch.randn(posterior.shape, generator=generator, device=posterior.device)
     if conditional:
         cs = (c - c.mean(dim=0)) / (c.std(dim=0) + 1e-6)
         return mmd2(torch.cat([posterior, cs], dim=1), torch.cat([prior, cs], dim=1), paired=True)
@@ -139,10 +147,7 @@ def _mmd_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Gene
 def _marginal_term(net: CVAE, q: torch.Tensor, c: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
     """Sum over latent directions of mean^2 + (variance - 1)^2 of the batch's reparameterised
     posterior samples (n, z_dim): 0 when every marginal has N(0, 1)'s first two moments."""
-    if generator is not None:
-        generator.manual_seed(3)
-    mu, logvar = net.encode(q, c)
-    z = mu + torch.randn(mu.shape, generator=generator, device=mu.device) * torch.exp(0.5 * logvar)
+    z = _posterior_samples(net, q, c, generator, seed=3)
     return (z.mean(dim=0) ** 2 + (z.var(dim=0) - 1.0) ** 2).sum()
 
 
