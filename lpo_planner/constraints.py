@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from scipy.linalg.lapack import dposv
 
+from .batch_kinematics import BatchKinematics, jlog6, log6, skew
 from .robot import RobotModel
 
 
@@ -119,6 +120,14 @@ class Constraint(abc.ABC):
     @abc.abstractmethod
     def value_and_jacobian(self, q: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """h(q, c), shape (m,), and dh/dq, shape (m, nq). Inputs are assumed validated."""
+
+    def values_and_jacobians(self, q: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """h (n, m) and dh/dq (n, m, nq) for rows q (n, nq) and conditions c (n, l), unvalidated.
+        One ``value_and_jacobian`` call per row here; the closed chains override it with
+        stacked numpy arithmetic (``batch_kinematics``)."""
+        pairs = [self.value_and_jacobian(qi, ci) for qi, ci in zip(q, c)]
+        return (np.array([h for h, _ in pairs]).reshape(len(q), self.dim),
+                np.array([j for _, j in pairs]).reshape(len(q), self.dim, self.robot.nq))
 
     def value(self, q: np.ndarray, c: np.ndarray) -> np.ndarray:
         """h(q, c), shape (m,)."""
@@ -249,6 +258,34 @@ class ClosedChainConstraint(Constraint):
     def value_and_jacobian(self, q, c):
         return self._chain_rows(q, c)[:2]
 
+    def _chain_rows_batch(self, q: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``_chain_rows`` for rows q (n, nq), c (n, 3): h (n, 6), dh/dq (n, 6, nq), the left hand
+        rotations (n, 3, 3) and LOCAL Jacobians (n, 6, nq)."""
+        if not hasattr(self, "_batch"):
+            self._batch = BatchKinematics(self.robot.model, [self.left_id, self.right_id])
+        rot, pos, jac = self._batch.frames(q)
+        r_l, r_r, j_l, j_r = rot[:, 0], rot[:, 1], jac[:, 0], jac[:, 1]
+        r_lr = r_l.transpose(0, 2, 1) @ r_r  # M_lr = T_left^-1 T_right
+        p_lr = np.einsum("nji,nj->ni", r_l, pos[:, 1] - pos[:, 0])
+        # T_c^-1 per row: T_c = (Rx(pi - 2 th), [0, l sin th, l cos th]), l = d1 + 2 d2 cos th
+        d1, d2, th = c[:, 0], c[:, 1], c[:, 2]
+        length, a = d1 + 2.0 * d2 * np.cos(th), np.pi - 2.0 * th
+        r_c = np.zeros((len(q), 3, 3))
+        r_c[:, 0, 0], r_c[:, 1, 1], r_c[:, 2, 2] = 1.0, np.cos(a), np.cos(a)
+        r_c[:, 1, 2], r_c[:, 2, 1] = -np.sin(a), np.sin(a)
+        p_c = np.stack([np.zeros_like(th), length * np.sin(th), length * np.cos(th)], 1)
+        r_e = r_c.transpose(0, 2, 1) @ r_lr  # E = T_c^-1 M_lr
+        p_e = np.einsum("nji,nj->ni", r_c, p_lr - p_c)
+        # Ad(M_lr^-1) = [[R^T, [-R^T p]x R^T], [0, R^T]]
+        rt = r_lr.transpose(0, 2, 1)
+        ad = np.zeros((len(q), 6, 6))
+        ad[:, :3, :3], ad[:, 3:, 3:] = rt, rt
+        ad[:, :3, 3:] = skew(-np.einsum("nij,nj->ni", rt, p_lr)) @ rt
+        return log6(r_e, p_e), jlog6(r_e, p_e) @ (j_r - ad @ j_l), r_l, j_l
+
+    def values_and_jacobians(self, q, c):
+        return self._chain_rows_batch(np.asarray(q, dtype=float), np.asarray(c, dtype=float).reshape(-1, 3))[:2]
+
 
 class ClosedChainLevelConstraint(ClosedChainConstraint):
     """Closed chain plus a level tray: the tray normal points up (8 rows; scenario 3)."""
@@ -264,6 +301,20 @@ class ClosedChainLevelConstraint(ClosedChainConstraint):
         # Tray normal in the left TCP frame: Rx(-(pi/2 + th)) e_z, cached per condition.
         h2, j2 = _axis_rows(rotation, jl, self._tray_normal, self._tray_skew, self._basis)
         return np.concatenate([h6, h2]), np.vstack([j6, j2])
+
+    def values_and_jacobians(self, q, c):
+        c = np.asarray(c, dtype=float).reshape(-1, 3)
+        h6, j6, rotation, jl = self._chain_rows_batch(np.asarray(q, dtype=float), c)
+        # _axis_rows on stacks; tray normal in the left TCP frame u = Rx(-(pi/2 + th)) e_z
+        a = -(np.pi / 2 + c[:, 2])
+        u = np.stack([np.zeros_like(a), -np.sin(a), np.cos(a)], 1)
+        br = self._basis @ rotation
+        ab = np.einsum("nij,nj->ni", br, u)
+        da = -br @ (skew(u) @ jl[:, 3:])
+        denom = 1.0 + ab[:, 2]
+        h2 = ab[:, :2] / denom[:, None]
+        j2 = da[:, :2] / denom[:, None, None] - (ab[:, :2] / denom[:, None] ** 2)[:, :, None] * da[:, 2][:, None, :]
+        return np.concatenate([h6, h2], 1), np.concatenate([j6, j2], 1)
 
 
 @dataclass(frozen=True)
@@ -283,6 +334,21 @@ class ProjectionResult:
     iterations: int
     residual: float
     reason: str
+
+
+def _newton_step(q: np.ndarray, h: np.ndarray, jac: np.ndarray, eye: np.ndarray, step: float, max_step_rad: float,
+                 lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """One step of eq. (1) from q (nq,) with h (m,), J (m, nq): q - step J^T (J J^T + damping I)^-1 h,
+    its largest joint change capped at ``max_step_rad``, clipped to [lower, upper]."""
+    jjt = jac @ jac.T
+    y, info = _solve_spd(jjt + eye, h)
+    if info != 0:  # singular even with damping: least squares
+        y = np.linalg.lstsq(jjt, h, rcond=None)[0]
+    dq = jac.T @ y
+    biggest = abs(dq).max()
+    if biggest > max_step_rad:
+        dq *= max_step_rad / biggest
+    return (q - step * dq).clip(lower, upper)
 
 
 def project(
@@ -332,32 +398,61 @@ def project(
             return ProjectionResult(q, True, it, norm, "converged")
         if not math.isfinite(norm) or it == max_iterations:
             break
-        jjt = jac @ jac.T
-        y, info = _solve_spd(jjt + eye, h)
-        if info != 0:  # singular even with damping: least squares
-            y = np.linalg.lstsq(jjt, h, rcond=None)[0]
-        dq = jac.T @ y
-        biggest = abs(dq).max()
-        if biggest > max_step_rad:
-            dq *= max_step_rad / biggest
-        q = (q - step * dq).clip(lower, upper)
+        q = _newton_step(q, h, jac, eye, step, max_step_rad, lower, upper)
     reason = "diverged" if not np.isfinite(norm) else "max_iterations"
     return ProjectionResult(q, False, max_iterations, norm, reason)
+
+
+STACKED_NEWTON_MIN_ROWS = 128
+"""Row count from which ``newton_iterates`` steps all rows together (about where the two ways
+cost the same on the dual arm: a planner's single-row validity queries stay row by row)."""
 
 
 def newton_iterates(constraint: Constraint, q0: np.ndarray, c: np.ndarray | None, steps: int) -> np.ndarray:
     """The iterates after ``steps`` Newton steps of ``project`` (paper eq. 1, default settings;
     fewer where it converges sooner) from each row of q0 (n, nq), radians; c (l,) for all rows
-    or (n, l) per row. Returns (n, nq), within the joint limits. About 60 us per row and step
-    on the dual arm (2-core CPU): a cheap look at where the projection is heading."""
-    q0 = np.atleast_2d(np.asarray(q0, dtype=float))
+    or (n, l) per row. Returns (n, nq), within the joint limits: a cheap look at where the
+    projection is heading. From ``STACKED_NEWTON_MIN_ROWS`` rows on, all rows step together
+    (``Constraint.values_and_jacobians``), which has a fixed cost of a few milliseconds per call
+    but costs less per row than ``project`` row by row (``benchmarks/newton_input/speed.py``);
+    fewer rows go through ``project``. Both give the same iterates, to rounding."""
+    q = np.atleast_2d(np.asarray(q0, dtype=float))
+    shape, q = q.shape, q.reshape(-1, constraint.robot.nq)
+    n, lower, upper = len(q), constraint.robot.lower_rad, constraint.robot.upper_rad
     if c is None or constraint.condition_dim == 0:
-        rows = [constraint.default_condition] * len(q0)
+        c = np.tile(constraint.default_condition, (n, 1))
     else:
         c = np.asarray(c, dtype=float)
-        rows = [c] * len(q0) if c.ndim == 1 else list(c)
-    return np.array([project(constraint, q, ci, max_iterations=steps, validate=False).q for q, ci in zip(q0, rows)]
-                    ).reshape(q0.shape)
+        c = np.tile(c, (n, 1)) if c.ndim == 1 else c.reshape(n, -1)
+    q = q.clip(lower, upper)
+    eye = _damping_eye(constraint.dim, 1e-10)  # project's defaults: damping, tolerance 1e-4, step 1, cap pi
+    if n < STACKED_NEWTON_MIN_ROWS:  # project's loop, without its check after the last step
+        for i in range(n):
+            for _ in range(steps):
+                h, jac = constraint.value_and_jacobian(q[i], c[i])
+                norm = math.sqrt(h @ h)
+                if norm <= 1e-4 or not math.isfinite(norm):
+                    break
+                q[i] = _newton_step(q[i], h, jac, eye, 1.0, np.pi, lower, upper)
+        return q.reshape(shape)
+    active = np.arange(n)
+    for _ in range(steps):
+        h, jac = constraint.values_and_jacobians(q[active], c[active])
+        norm = np.sqrt(np.sum(h * h, 1))
+        go = (norm > 1e-4) & np.isfinite(norm)
+        if not go.any():
+            break
+        active, h, jac = active[go], h[go], jac[go]
+        jjt = jac @ jac.transpose(0, 2, 1) + eye
+        try:
+            y = np.linalg.solve(jjt, h[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:  # a singular row: least squares for each, as project does
+            y = np.array([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(jjt, h)])
+        dq = np.einsum("nmq,nm->nq", jac, y)
+        biggest = np.abs(dq).max(1)
+        dq *= np.minimum(1.0, np.pi / biggest)[:, None]  # project's max_step_rad
+        q[active] = (q[active] - dq).clip(lower, upper)
+    return q.reshape(shape)
 
 
 class PointPositionConstraint(Constraint):

@@ -140,3 +140,70 @@ def test_bad_input_raises_value_error(constraints, name, q, c, match):
         project(con, q, c)
     with pytest.raises(ValueError, match=match):
         con.residual(q, c)
+
+
+@pytest.mark.parametrize("name", ["orientation", "closed_chain", "closed_chain_level"])
+def test_stacked_values_and_jacobians_match_the_per_row_ones(constraints, name):
+    """The closed chains' vectorised h and dh/dq (batch_kinematics) equal Pinocchio's, row by row,
+    at random configurations and conditions."""
+    con = constraints[name]
+    rng = np.random.default_rng(7)
+    q = con.robot.random_configurations(rng, 64)
+    c = np.array([random_condition(con, rng) for _ in q]).reshape(len(q), -1)
+    h, jac = con.values_and_jacobians(q, c)
+    assert h.shape == (64, con.dim) and jac.shape == (64, con.dim, con.robot.nq)
+    for qi, ci, hi, ji in zip(q, c, h, jac):
+        h_row, j_row = con.value_and_jacobian(qi, ci)
+        np.testing.assert_allclose(hi, h_row, atol=1e-10)
+        np.testing.assert_allclose(ji, j_row, atol=1e-9)
+
+
+def test_batch_kinematics_and_se3_log_match_pinocchio(dual_panda):
+    """Frame placements, LOCAL Jacobians, log6 and Jlog6 on stacks against Pinocchio's own."""
+    import pinocchio as pin
+
+    from lpo_planner.batch_kinematics import BatchKinematics, jlog6, log6
+
+    model, data = dual_panda.model, dual_panda.model.createData()
+    q = dual_panda.random_configurations(np.random.default_rng(3), 32)
+    rot, pos, jac = BatchKinematics(model, dual_panda.ee_frame_ids).frames(q)
+    for k, qk in enumerate(q):
+        pin.computeJointJacobians(model, data, qk)
+        for f, fid in enumerate(dual_panda.ee_frame_ids):
+            pose = pin.updateFramePlacement(model, data, fid)
+            np.testing.assert_allclose(rot[k, f], pose.rotation, atol=1e-12)
+            np.testing.assert_allclose(pos[k, f], pose.translation, atol=1e-12)
+            np.testing.assert_allclose(jac[k, f], pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL),
+                                       atol=1e-12)
+    # relative hand poses: generic rotations, plus one near identity and one at pi
+    r_rel = np.concatenate([rot[:, 0].transpose(0, 2, 1) @ rot[:, 1], [pin.exp3(np.array([1e-7, 0, 0]))],
+                            [pin.exp3(np.array([0, np.pi, 0]))]])
+    p_rel = np.concatenate([pos[:, 1] - pos[:, 0], [[0.1, 0.2, 0.3]], [[0.3, -0.1, 0.2]]])
+    logs, jlogs = log6(r_rel, p_rel), jlog6(r_rel, p_rel)
+    for r, p, lg, jl in zip(r_rel, p_rel, logs, jlogs):
+        np.testing.assert_allclose(lg, pin.log6(pin.SE3(r, p)).vector, atol=1e-9)
+        np.testing.assert_allclose(jl, pin.Jlog6(pin.SE3(r, p)), atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["orientation", "closed_chain", "closed_chain_level"])
+@pytest.mark.parametrize("stacked_from", [0, 10**6])
+def test_newton_iterates_equal_projects_first_steps(constraints, name, stacked_from, monkeypatch):
+    """All rows stepping together (or row by row, the small-batch path) give project's iterates
+    after k steps (max_iterations=k), also where a row converges early (a manifold point) or
+    starts outside the limits."""
+    from lpo_planner import constraints as module
+    from lpo_planner.constraints import newton_iterates
+
+    monkeypatch.setattr(module, "STACKED_NEWTON_MIN_ROWS", stacked_from)
+
+    con = constraints[name]
+    rng = np.random.default_rng(11)
+    q = con.robot.random_configurations(rng, 40)
+    c = np.array([random_condition(con, rng) for _ in q]).reshape(len(q), -1)
+    q[0] = project(con, q[0], c[0]).q  # already on the manifold: no step
+    q[1] = con.robot.upper_rad + 0.3  # clipped first, as project does
+    for k in (1, 3):
+        batch = newton_iterates(con, q, c, k)
+        rows = np.array([project(con, qi, ci, max_iterations=k, validate=False).q for qi, ci in zip(q, c)])
+        np.testing.assert_allclose(batch, rows, atol=1e-8)
+    np.testing.assert_allclose(newton_iterates(con, q[:1], c[0], 2), q[:1], atol=1e-12)

@@ -133,7 +133,8 @@ class _FoldedHead:
 
 class NumpyHead(_FoldedHead):
     """The validity head: z (n, dz) -> logits (n,); a ``newton_steps`` head also runs those
-    Newton steps from each decode (``constraints.newton_iterates``, ~60 us per sample and step)."""
+    Newton steps from each decode (``constraints.newton_iterates``: ~30 us per step for one row,
+    ~8 us per row and step for a 1024-row sampling batch on the dual arm)."""
 
     def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None) -> None:
         super().__init__(net, features, c, cvae)
