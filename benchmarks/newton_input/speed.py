@@ -4,8 +4,8 @@ on prior decodes: 1024 rows are one planner sampling batch, 1 row a tree extensi
 
 Usage:
     python benchmarks/newton_input/speed.py [ROWS] [STEPS]
-Prints microseconds per row and Newton step for each scenario, and the largest difference of
-the two results (radians).
+Prints microseconds per row and Newton step for each scenario (best of three repeats), and the
+largest difference of the two results (radians).
 """
 
 from __future__ import annotations
@@ -42,11 +42,12 @@ def main(rows: int, steps: int) -> None:
         for label, run in (("newton_iterates", lambda: newton_iterates(con, q_hat, c, steps)),
                            ("project", lambda: np.array([project(con, q, c, max_iterations=steps, validate=False).q
                                                          for q in q_hat]))):
-            times = []
+            times, calls = [], max(1, 512 // rows)
             for _ in range(3):
                 t0 = time.perf_counter()
-                best[label] = run()
-                times.append(time.perf_counter() - t0)
+                for _ in range(calls):
+                    best[label] = run()
+                times.append((time.perf_counter() - t0) / calls)
             best[label + "_us"] = min(times) / rows / steps * 1e6
         ours, theirs = best["newton_iterates_us"], best["project_us"]
         print(f"{name:24s} newton_iterates {ours:6.1f} us, project {theirs:6.1f} us per row and step "
