@@ -166,6 +166,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     data = Path(args.data) / args.scenario if (Path(args.data) / args.scenario).is_dir() else Path(args.data)
     cfg = TrainConfig(workers=args.workers, device=args.device)
+    if args.validity_labels_per_class is not None:
+        if args.validity_labels_per_class < 1:
+            raise ValueError(f"--validity-labels-per-class must be >= 1, got {args.validity_labels_per_class}")
+        cfg.validity_labels_per_class = args.validity_labels_per_class
     cfg.cvae.seed = cfg.validity.seed = cfg.distance.seed = args.seed
     if args.quick:  # a small run: checks the pipeline end to end in minutes
         cfg.cvae.steps, cfg.cvae.warmup_steps, cfg.cvae.val_every = 2000, 500, 250
@@ -361,6 +365,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="short schedules, to check the pipeline")
     p.add_argument("--cvae-steps", type=int, help="CVAE optimiser steps (default 30000)")
     p.add_argument("--validity-steps", type=int, help="validity network steps (default 3000)")
+    p.add_argument("--validity-labels-per-class", type=int,
+                   help="valid and invalid labels per training scene (default 100, the reference's; test scenes keep 100)")
     p.add_argument("--distance-steps", type=int, help="distance network steps (default 4000)")
     p.add_argument("--cvae-hidden", type=int, nargs="+", help="CVAE hidden layer sizes (default 512 512)")
     p.add_argument("--cvae-beta", type=float, help="KL weight before the z_dim/x_dim scaling (default 0.1, the reference's)")

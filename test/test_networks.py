@@ -455,6 +455,38 @@ def test_cached_validity_labels_share_one_array(tmp_path, single):
     assert rows[0][0].base is rows[2][0].base and rows[0][2].base is rows[1][2].base
 
 
+def test_the_label_cache_is_keyed_by_labels_per_class_and_test_scenes_keep_100(tmp_path, single, monkeypatch):
+    """train --validity-labels-per-class: a cache of another per-class count (old caches: 100) is
+    redrawn, not reused; the test split always keeps 100 per class (comparable held-out scores)."""
+    from lpo_planner.training import pipeline
+    from lpo_planner.training.validity_labels import ValidityLabels
+
+    cvae = build_network("cvae", single, hidden=(8,))
+    key = pipeline.cvae_cache_key(cvae)
+    counts = np.array([2, 2])
+    np.savez_compressed(tmp_path / "validity_train.npz", cvae_key=key, counts=counts, z=np.zeros((4, 5)),
+                        c=np.zeros((4, 0)), valid=np.array([True, False, True, False]))
+    calls = []
+
+    def fake_labels(scenario, cvae, config, seeds, boxes, per_class, workers, desc):
+        calls.append((desc, per_class))
+        return [ValidityLabels(np.ones((2 * per_class, 5)), np.zeros((2 * per_class, 0)),
+                               np.arange(2 * per_class) < per_class) for _ in seeds]
+
+    monkeypatch.setattr(pipeline, "validity_labels_for_scenes", fake_labels)
+    scenes = type("Scenes", (), {"seeds": [0, 1], "boxes": [[], []], "__len__": lambda self: 2})()
+    assert [len(r[0]) for r in pipeline._validity_labels(single, cvae, scenes, tmp_path, "train", pipeline.TrainConfig())] \
+        == [2, 2] and not calls  # the old cache holds 100 per class: reused
+    cfg = pipeline.TrainConfig(validity_labels_per_class=3)
+    rows = pipeline._validity_labels(single, cvae, scenes, tmp_path, "train", cfg)
+    assert calls == [("validity labels (train)", 3)] and [len(r[0]) for r in rows] == [6, 6]
+    assert int(np.load(tmp_path / "validity_train.npz")["per_class"]) == 3
+    pipeline._validity_labels(single, cvae, scenes, tmp_path, "train", cfg)
+    assert len(calls) == 1  # now cached with per_class 3
+    pipeline._validity_labels(single, cvae, scenes, tmp_path, "test", cfg)
+    assert calls[-1] == ("validity labels (test)", pipeline.TEST_LABELS_PER_CLASS)
+
+
 def test_a_latent_size_other_than_n_minus_l_round_trips_and_mismatches_are_named(tmp_path, dual):
     """CVAEConfig.latent_dim: the CVAE and its heads carry their own z size; the loader rebuilds
     it from the file and refuses heads whose z size is not the CVAE's."""

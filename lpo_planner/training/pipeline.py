@@ -41,6 +41,8 @@ class TrainConfig:
     validity: SceneNetConfig = field(default_factory=lambda: SceneNetConfig(features=4, hidden=(256, 256, 256), steps=3000))
     distance: SceneNetConfig = field(default_factory=lambda: SceneNetConfig(features=16, hidden=(512, 512, 512), steps=4000))
     validity_labels_per_class: int = 100
+    """Valid and invalid labels kept per training scene (REFERENCE section 3: 100); the test
+    scenes keep ``TEST_LABELS_PER_CLASS``, so held-out scores stay comparable."""
     workers: int = 2
     device: str = "auto"
     progress: bool = True
@@ -57,22 +59,29 @@ def cvae_cache_key(cvae) -> float:
         return float(sum(p.double().sum() for p in cvae.parameters()))
 
 
+TEST_LABELS_PER_CLASS = 100
+"""Valid and invalid labels per test scene (REFERENCE section 3), whatever the training scenes keep."""
+
+
 def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str, cfg: TrainConfig):
-    """Labels of every scene, cached in ``data_dir/validity_<kind>.npz`` keyed by the CVAE."""
+    """Labels of every scene, cached in ``data_dir/validity_<kind>.npz`` keyed by the CVAE and
+    the labels per class (caches written before that key existed hold 100)."""
     key = cvae_cache_key(cvae)
+    per_class = cfg.validity_labels_per_class if kind == "train" else TEST_LABELS_PER_CLASS
     path = data_dir / f"validity_{kind}.npz"
     if path.is_file():
         with np.load(path, allow_pickle=False) as f:
-            if float(f["cvae_key"]) == key and len(f["counts"]) == len(scenes):
+            cached_per_class = int(f["per_class"]) if "per_class" in f.files else 100
+            if float(f["cvae_key"]) == key and len(f["counts"]) == len(scenes) and cached_per_class == per_class:
                 offs = np.concatenate([[0], np.cumsum(f["counts"])])
                 # read each array once: every f[name] decompresses it anew, and a slice of it
                 # would keep that whole copy alive (2000 scenes: tens of GB)
                 z, c, valid = f["z"], f["c"], f["valid"]
                 return [(z[a:b], c[a:b], valid[a:b]) for a, b in zip(offs[:-1], offs[1:])]
-    labels = validity_labels_for_scenes(scenario, cvae, _cvae_config(cvae), scenes.seeds, scenes.boxes, cfg.validity_labels_per_class,
+    labels = validity_labels_for_scenes(scenario, cvae, _cvae_config(cvae), scenes.seeds, scenes.boxes, per_class,
                                         cfg.workers, desc=f"validity labels ({kind})")
     # atomic: two trainings on one data folder (different CVAEs) must not leave a torn cache
-    save_npz_atomic(path, dict(cvae_key=key, counts=np.array([len(l.valid) for l in labels]),
+    save_npz_atomic(path, dict(cvae_key=key, per_class=per_class, counts=np.array([len(l.valid) for l in labels]),
                                z=np.concatenate([l.z for l in labels]), c=np.concatenate([l.c for l in labels]),
                                valid=np.concatenate([l.valid for l in labels])))
     return [(l.z, l.c, l.valid) for l in labels]
@@ -173,6 +182,9 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
         card["networks"][kind] = {"config": asdict(sc), "steps": res.steps, "best_val": res.best_val,
                                   "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in net.parameters()),
                                   "train_scenes": len(train_scenes), "test_scenes": len(test_scenes), "held_out": metrics}
+        if kind == "validity":
+            card["networks"][kind]["labels_per_class"] = {"train": cfg.validity_labels_per_class,
+                                                          "test": TEST_LABELS_PER_CLASS}
     card["written"] = time.strftime("%Y-%m-%d %H:%M:%S")
     out_dir.mkdir(parents=True, exist_ok=True)
     card_path.write_text(json.dumps(card, indent=2, default=float) + "\n")

@@ -31,8 +31,11 @@ class ValidityLabels:
 
 
 def scene_validity_labels(scenario: Scenario, cvae: CVAE, boxes, rng: np.random.Generator, per_class: int = 100,
-                          per_condition: int = 10, max_samples: int = 4000) -> ValidityLabels:
-    """Labels of one scene (see the module docstring)."""
+                          per_condition: int = 10, max_samples: int | None = None) -> ValidityLabels:
+    """Labels of one scene (see the module docstring); at most ``max_samples`` prior draws
+    (default max(4000, 20 per_class))."""
+    if max_samples is None:
+        max_samples = max(4000, 20 * per_class)
     kept = {True: [], False: []}
     drawn = 0
     while min(len(kept[True]), len(kept[False])) < per_class and drawn < max_samples:
