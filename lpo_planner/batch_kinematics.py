@@ -8,7 +8,8 @@ at a time. These functions do the same arithmetic on stacked arrays:
   models), frame placements oMf = oMi * placement_f, and LOCAL frame Jacobians: joint k in the
   frame's support contributes R_f^T [a_k x (p_f - p_k); a_k], a_k the joint's world z axis.
 * ``log3``, ``log6``, ``jlog6``: pinocchio's formulas (``pin.log3``, ``pin.log6``, ``pin.Jlog6``)
-  on stacks; rotations within ~1e-5 rad of pi fall back to ``pin.log3`` row by row.
+  on stacks; rotations within ~3.5e-3 rad of pi (pinocchio's singular branch) go to ``pin.log3``
+  row by row.
 
 Shapes: n configurations, F frames, nq joints; rotations (..., 3, 3); translations in metres.
 """

@@ -415,7 +415,8 @@ def newton_iterates(constraint: Constraint, q0: np.ndarray, c: np.ndarray | None
     projection is heading. From ``STACKED_NEWTON_MIN_ROWS`` rows on, all rows step together
     (``Constraint.values_and_jacobians``), which has a fixed cost of a few milliseconds per call
     but costs less per row than ``project`` row by row (``benchmarks/newton_input/speed.py``);
-    fewer rows go through ``project``. Both give the same iterates, to rounding."""
+    fewer rows step one at a time with ``project``'s own step. Both give ``project``'s iterates
+    (``max_iterations=steps``), to rounding."""
     q = np.atleast_2d(np.asarray(q0, dtype=float))
     shape, q = q.shape, q.reshape(-1, constraint.robot.nq)
     n, lower, upper = len(q), constraint.robot.lower_rad, constraint.robot.upper_rad
