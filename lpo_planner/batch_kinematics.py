@@ -12,6 +12,10 @@ at a time. These functions do the same arithmetic on stacked arrays:
   row by row.
 
 Shapes: n configurations, F frames, nq joints; rotations (..., 3, 3); translations in metres.
+
+``envelope.TorchKinematics`` computes the same joint transforms in torch (differentiable, for the
+envelope losses); frames and Jacobians built on it took 1.8x as long here (1,024 and 128 rows,
+float64), so the Newton input keeps its own numpy loop.
 """
 
 from __future__ import annotations
