@@ -228,6 +228,7 @@ class ClosedChainConstraint(Constraint):
         if len(robot.ee_frame_ids) != 2:
             raise ValueError(f"a closed chain needs a robot with two hands, {robot.name} has {len(robot.ee_frame_ids)}")
         self.left_id, self.right_id = robot.ee_frame_ids
+        self._batch = BatchKinematics(robot.model, [self.left_id, self.right_id])  # values_and_jacobians
         self._cache_c: np.ndarray | None = None
         self._cache_key: bytes | None = None
 
@@ -261,8 +262,6 @@ class ClosedChainConstraint(Constraint):
     def _chain_rows_batch(self, q: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
         """``_chain_rows`` for rows q (n, nq), c (n, 3): h (n, 6), dh/dq (n, 6, nq), the left hand
         rotations (n, 3, 3) and LOCAL Jacobians (n, 6, nq)."""
-        if not hasattr(self, "_batch"):
-            self._batch = BatchKinematics(self.robot.model, [self.left_id, self.right_id])
         rot, pos, jac = self._batch.frames(q)
         r_l, r_r, j_l, j_r = rot[:, 0], rot[:, 1], jac[:, 0], jac[:, 1]
         r_lr = r_l.transpose(0, 2, 1) @ r_r  # M_lr = T_left^-1 T_right
