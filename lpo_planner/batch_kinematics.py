@@ -62,9 +62,9 @@ class BatchKinematics:
                 j = self.parents[j]
             self.support.append(chain[::-1])
 
-    def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World rotations (n, F, 3, 3), translations (n, F, 3) and LOCAL Jacobians (n, F, 6, nq)
-        (linear rows first, as ``pin.getFrameJacobian(..., LOCAL)``) of the frames at q (n, nq)."""
+    def joints(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (nq + 1, n, 3, 3) and translations (nq + 1, n, 3), metres, of every
+        joint (index 0: the universe) at q (n, nq), radians; joint-major, as pin's oMi."""
         q = np.asarray(q, dtype=float).reshape(-1, self.nq)
         n = len(q)
         rot = np.empty((self.nq + 1, n, 3, 3))
@@ -80,6 +80,14 @@ class BatchKinematics:
             rot[i, :, :, 0] = placed[:, :, 0] * ci + placed[:, :, 1] * si
             rot[i, :, :, 1] = placed[:, :, 1] * ci - placed[:, :, 0] * si
             rot[i, :, :, 2] = placed[:, :, 2]
+        return rot, pos
+
+    def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World rotations (n, F, 3, 3), translations (n, F, 3) and LOCAL Jacobians (n, F, 6, nq)
+        (linear rows first, as ``pin.getFrameJacobian(..., LOCAL)``) of the frames at q (n, nq)."""
+        q = np.asarray(q, dtype=float).reshape(-1, self.nq)
+        n = len(q)
+        rot, pos = self.joints(q)
         f_rot = np.stack([(rot[j].reshape(-1, 3) @ r).reshape(n, 3, 3)
                           for j, r in zip(self.frame_joint, self.frame_rotation)], 1)
         f_pos = np.stack([pos[j] + (rot[j].reshape(-1, 3) @ t).reshape(n, 3)

@@ -159,16 +159,21 @@ def test_stacked_values_and_jacobians_match_the_per_row_ones(constraints, name):
 
 
 def test_batch_kinematics_and_se3_log_match_pinocchio(dual_panda):
-    """Frame placements, LOCAL Jacobians, log6 and Jlog6 on stacks against Pinocchio's own."""
+    """Joint and frame placements, LOCAL Jacobians, log6 and Jlog6 on stacks against Pinocchio's own."""
     import pinocchio as pin
 
     from lpo_planner.batch_kinematics import BatchKinematics, jlog6, log6
 
     model, data = dual_panda.model, dual_panda.model.createData()
     q = dual_panda.random_configurations(np.random.default_rng(3), 32)
-    rot, pos, jac = BatchKinematics(model, dual_panda.ee_frame_ids).frames(q)
+    kin = BatchKinematics(model, dual_panda.ee_frame_ids)
+    rot, pos, jac = kin.frames(q)
+    joint_rot, joint_pos = kin.joints(q)
     for k, qk in enumerate(q):
         pin.computeJointJacobians(model, data, qk)
+        for j in range(model.njoints):
+            np.testing.assert_allclose(joint_rot[j, k], data.oMi[j].rotation, atol=1e-12)
+            np.testing.assert_allclose(joint_pos[j, k], data.oMi[j].translation, atol=1e-12)
         for f, fid in enumerate(dual_panda.ee_frame_ids):
             pose = pin.updateFramePlacement(model, data, fid)
             np.testing.assert_allclose(rot[k, f], pose.rotation, atol=1e-12)

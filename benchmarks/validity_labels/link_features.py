@@ -46,8 +46,9 @@ def joint_poses(robot, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def fit(name: str, x: dict, y: dict, steps: int, hidden: tuple[int, ...]) -> None:
-    """Train an MLP classifier on x["train"] -> y["train"]; print held-out accuracy."""
+def fit(name: str, x: dict, y: dict, steps: int, hidden: tuple[int, ...]) -> tuple[nn.Module, np.ndarray, np.ndarray]:
+    """Train an MLP classifier on x["train"] -> y["train"]; print held-out accuracy. Returns the
+    network (logits of standardised inputs) and the inputs' mean and std."""
     torch.manual_seed(0)
     mean, std = x["train"].mean(0), x["train"].std(0) + 1e-6
     xs = {k: torch.as_tensor((v - mean) / std, dtype=torch.float32) for k, v in x.items()}
@@ -71,6 +72,7 @@ def fit(name: str, x: dict, y: dict, steps: int, hidden: tuple[int, ...]) -> Non
         acc = {k: float(((net(xs[k])[:, 0] > 0) == (ys[k] > 0.5)).float().mean()) for k in xs}
     print(f"{name:14s} inputs {xs['train'].shape[1]:4d}: train {acc['train']:.1%}, held out {acc['test']:.1%} "
           f"(majority {max(y['test'].mean(), 1 - y['test'].mean()):.1%}); {time.perf_counter() - t0:.0f} s", flush=True)
+    return net, mean, std
 
 
 def main(scenario_name: str, data_dir: Path, steps: int, hidden: tuple[int, ...], fraction: float,

@@ -1,0 +1,179 @@
+"""Plan with a ``clearance_features.py`` validity MLP in place of the shipped validity head.
+
+A prototype, not a shipped path: it replaces ``LatentModels.valid_probability`` by the MLP on
+the K-step Newton iterate's features (scaled q and c, joint poses, per-sphere clearance in the
+scene's SDF), and plans the problems paired against the shipped head (LCBiRRT-LPO, interval 5),
+variant by variant on the same problem and seed. Prints the cost of one query and, per variant,
+the mean run time on the runs both solved, split into validity queries and the rest.
+
+Usage:
+    python benchmarks/validity_labels/clearance_planning.py SCENARIO MLP.pt LIMIT_S SEEDS PROBLEMS...
+e.g. ... panda_dual pd_k3.pt 5 0,1 $(seq 0 49)
+"""
+
+from __future__ import annotations
+
+import collections
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import torch
+
+from lpo_planner.batch_kinematics import BatchKinematics
+from lpo_planner.clearance import EnvelopeClearance
+from lpo_planner.constraints import newton_iterates
+from lpo_planner.planning import latent_models
+from lpo_planner.planning.factory import planner_for_problem
+from lpo_planner.problems import load_problem, load_problem_set
+from lpo_planner.scenarios import load_scenario
+
+from clearance_features import features  # this folder's script
+
+ACTIVE: list = []  # [(scenario, net, mean, std, k)] while the MLP variant plans
+_init, _valid = latent_models.LatentModels.__init__, latent_models.LatentModels.valid_probability
+
+
+def _patched_init(self, models, occupancy, sdf, condition, features_=None):
+    _init(self, models, occupancy, sdf, condition, features_)
+    self._sdf = sdf
+
+
+class FastHead:
+    """The MLP and its features in numpy for one scene and condition (``features``' layout)."""
+
+    def __init__(self, scenario, cvae, net: torch.nn.Sequential, mean: np.ndarray, std: np.ndarray, k: int,
+                 condition: np.ndarray, sdf) -> None:
+        self.scenario, self.k, self.sdf = scenario, k, sdf
+        self.c = np.asarray(condition, dtype=np.float64).reshape(1, -1)
+        self.env = EnvelopeClearance(scenario, self.c[0])
+        self.model, self.data = self.env.model, self.env.data  # _centres reads this data
+        self.kin = BatchKinematics(self.model, [])
+        centre, half = cvae.q_norm.centre.numpy().astype(np.float64), cvae.q_norm.half_range.numpy().astype(np.float64)
+        with torch.no_grad():
+            cn = cvae.condition(torch.as_tensor(self.c, dtype=torch.float32)).numpy()[0]
+        self.centre, self.half, self.cn, self.mean, self.std = centre, half, cn, mean, std
+        lin = [m for m in net if isinstance(m, torch.nn.Linear)]
+        self.w = [m.weight.detach().numpy().T.copy() for m in lin]
+        self.b = [m.bias.detach().numpy().copy() for m in lin]
+
+    def logits(self, q: np.ndarray) -> np.ndarray:
+        """q (n, nq) iterates, radians -> (n,) logits."""
+        n, nj = len(q), self.model.njoints
+        if n >= 32:  # stacked forward kinematics
+            rot, pos = self.kin.joints(q)
+            poses = np.concatenate([pos[1:], rot[1:].reshape(nj - 1, n, 9)], 2).transpose(1, 0, 2).reshape(n, -1)
+            ids = self.env.joint_ids
+            centres = ((rot[ids] @ self.env.local_m[:, None, :, None])[..., 0] + pos[ids]).transpose(1, 0, 2)
+        else:
+            poses = np.empty((n, 12 * (nj - 1)))
+            centres = np.empty((n, len(self.env.radii_m), 3))
+            for i in range(n):
+                pin.forwardKinematics(self.model, self.data, q[i])
+                oMi = self.data.oMi
+                poses[i] = np.concatenate([np.concatenate([oMi[j].translation, oMi[j].rotation.ravel()])
+                                           for j in range(1, nj)])
+                centres[i] = self.env._centres()
+        clr = self.sdf.interpolate(centres.reshape(-1, 3)).reshape(n, -1) - self.env.radii_m
+        x = np.concatenate([(q - self.centre) / self.half, np.tile(self.cn, (n, 1)), poses, 10.0 * clr.clip(-0.1, 0.3)], 1)
+        x = ((x - self.mean) / self.std).astype(np.float32)
+        for w, b in zip(self.w[:-1], self.b[:-1]):
+            x = x @ w + b
+            x = np.where(x > 0, x, 0.01 * x)
+        return (x @ self.w[-1] + self.b[-1])[:, 0]
+
+
+SPENT = collections.Counter()  # validity query seconds, calls and rows in the current plan
+
+
+def _patched_valid(self, z: np.ndarray) -> np.ndarray:
+    t0 = time.perf_counter()
+    try:
+        return _query(self, z)
+    finally:
+        SPENT["s"] += time.perf_counter() - t0
+        SPENT["calls"] += 1
+        SPENT["rows"] += len(np.atleast_2d(z))
+
+
+def _query(self, z: np.ndarray) -> np.ndarray:
+    if not ACTIVE:
+        return _valid(self, z)
+    scenario, net, mean, std, k = ACTIVE[0]
+    if getattr(self, "_fast", None) is None:
+        self._fast = FastHead(scenario, self.cvae, net, mean, std, k, self.c.numpy()[0], self._sdf)
+    q = self.decode(np.atleast_2d(z))
+    if k:
+        q = newton_iterates(scenario.constraint, q, self._fast.c[0], k)
+    return 1.0 / (1.0 + np.exp(-self._fast.logits(q).astype(np.float64)))
+
+
+def load_mlp(path: Path) -> tuple[torch.nn.Module, np.ndarray, np.ndarray, int]:
+    """A ``clearance_features.py`` MLP (``link_features.fit``'s layout) and its input mean, std and K."""
+    blob = torch.load(path, weights_only=False)
+    shapes = [v.shape for key, v in blob["state"].items() if key.endswith("weight")]
+    layers: list[torch.nn.Module] = []
+    for out_dim, in_dim in shapes:
+        layers += [torch.nn.Linear(in_dim, out_dim), torch.nn.LeakyReLU()]
+    net = torch.nn.Sequential(*layers[:-1])
+    net.load_state_dict(blob["state"])
+    return net.eval(), blob["mean"], blob["std"], int(blob["k"])
+
+
+def main(name: str, mlp: Path, limit: float, seeds: list[int], problems: list[int]) -> None:
+    torch.set_num_threads(1)
+    latent_models.LatentModels.__init__ = _patched_init
+    latent_models.LatentModels.valid_probability = _patched_valid
+    scenario = load_scenario(name)
+    net, mean, std, k = load_mlp(mlp)
+    pset = load_problem_set(name)
+    res, replans, spent = collections.defaultdict(list), collections.defaultdict(list), collections.defaultdict(list)
+    for n in problems:
+        pr = load_problem(scenario, n, pset)
+        for s in seeds:
+            row = []
+            for label in ("shipped", "clearance"):
+                ACTIVE[:] = [(scenario, net, mean, std, k)] if label == "clearance" else []
+                pl = planner_for_problem("lcbirrt_lpo", scenario, pr, None, interval=5)
+                SPENT.clear()
+                r = pl.plan(pr.start, pr.goal, pr.condition, time_limit_s=limit, seed=s)
+                res[label].append((r.success, r.planning_time_s))
+                spent[label].append((SPENT["s"], SPENT["calls"], SPENT["rows"]))
+                replans[label].append(r.replans)
+                row.append(f"{label} {'ok' if r.success else 'NO'} {r.planning_time_s:.2f} rp{r.replans}")
+                if label == "clearance" and n == problems[0] and s == seeds[0]:
+                    bound = pl._bound
+                    z = np.random.default_rng(0).standard_normal((1024, bound.cvae.latent_dim))
+                    for rows in (1, 1024):
+                        t0 = time.perf_counter()
+                        for _ in range(20 if rows == 1 else 3):
+                            bound.valid_probability(z[:rows])
+                        per = (time.perf_counter() - t0) / (20 if rows == 1 else 3)
+                        ACTIVE[:] = []
+                        t0 = time.perf_counter()
+                        for _ in range(20 if rows == 1 else 3):
+                            bound.valid_probability(z[:rows])
+                        base = (time.perf_counter() - t0) / (20 if rows == 1 else 3)
+                        ACTIVE[:] = [(scenario, net, mean, std, k)]
+                        print(f"query of {rows} rows: {per * 1e3:.2f} ms against {base * 1e3:.2f} ms (shipped head)")
+            print(n, s, " | ".join(row), flush=True)
+    both = np.all([[ok for ok, _ in res[v]] for v in res], axis=0)
+    for label in res:
+        a, q = np.array(res[label]), np.array(spent[label])[both]
+        print(f"{label:10s} solved {int(a[:, 0].sum())}/{len(a)}; on the {both.sum()} common runs: mean {a[both, 1].mean():.3f} s "
+              f"(ratio {a[both, 1].mean() / np.array(res['shipped'])[both, 1].mean():.3f}), of which validity queries "
+              f"{q[:, 0].mean():.3f} s ({q[:, 1].mean():.0f} calls, {q[:, 2].mean():.0f} rows), the rest "
+              f"{a[both, 1].mean() - q[:, 0].mean():.3f} s; replans {np.mean(np.array(replans[label])[both]):.1f}")
+    base, new = np.array(res["shipped"])[both, 1], np.array(res["clearance"])[both, 1]
+    boot = np.random.default_rng(0).integers(0, len(base), (2000, len(base)))
+    lo, hi = np.percentile(new[boot].mean(1) / base[boot].mean(1), [2.5, 97.5])
+    print(f"ratio of means, 95 % paired bootstrap: {lo:.2f}-{hi:.2f}")
+
+
+if __name__ == "__main__":
+    a = sys.argv[1:]
+    if len(a) < 5:
+        sys.exit(__doc__)
+    main(a[0], Path(a[1]), float(a[2]), [int(s) for s in a[3].split(",")], [int(p) for p in a[4:]])
