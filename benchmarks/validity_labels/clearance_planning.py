@@ -122,6 +122,25 @@ def load_mlp(path: Path) -> tuple[torch.nn.Module, np.ndarray, np.ndarray, int]:
     return net.eval(), blob["mean"], blob["std"], int(blob["k"])
 
 
+def _seconds_per_query(bound, z: np.ndarray, repeats: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        bound.valid_probability(z)
+    return (time.perf_counter() - t0) / repeats
+
+
+def print_query_cost(bound, active: tuple) -> None:
+    """One validity query of 1 and of 1,024 rows, the MLP against the shipped head, same bound scene."""
+    z = np.random.default_rng(0).standard_normal((1024, bound.cvae.latent_dim))
+    for rows, repeats in ((1, 20), (1024, 3)):
+        ACTIVE[:] = [active]
+        mlp = _seconds_per_query(bound, z[:rows], repeats)
+        ACTIVE[:] = []
+        shipped = _seconds_per_query(bound, z[:rows], repeats)
+        print(f"query of {rows} rows: {mlp * 1e3:.2f} ms against {shipped * 1e3:.2f} ms (shipped head)")
+    ACTIVE[:] = [active]
+
+
 def main(name: str, mlp: Path, limit: float, seeds: list[int], problems: list[int]) -> None:
     torch.set_num_threads(1)
     latent_models.LatentModels.__init__ = _patched_init
@@ -144,20 +163,7 @@ def main(name: str, mlp: Path, limit: float, seeds: list[int], problems: list[in
                 replans[label].append(r.replans)
                 row.append(f"{label} {'ok' if r.success else 'NO'} {r.planning_time_s:.2f} rp{r.replans}")
                 if label == "clearance" and n == problems[0] and s == seeds[0]:
-                    bound = pl._bound
-                    z = np.random.default_rng(0).standard_normal((1024, bound.cvae.latent_dim))
-                    for rows in (1, 1024):
-                        t0 = time.perf_counter()
-                        for _ in range(20 if rows == 1 else 3):
-                            bound.valid_probability(z[:rows])
-                        per = (time.perf_counter() - t0) / (20 if rows == 1 else 3)
-                        ACTIVE[:] = []
-                        t0 = time.perf_counter()
-                        for _ in range(20 if rows == 1 else 3):
-                            bound.valid_probability(z[:rows])
-                        base = (time.perf_counter() - t0) / (20 if rows == 1 else 3)
-                        ACTIVE[:] = [(scenario, net, mean, std, k)]
-                        print(f"query of {rows} rows: {per * 1e3:.2f} ms against {base * 1e3:.2f} ms (shipped head)")
+                    print_query_cost(pl._bound, ACTIVE[0])
             print(n, s, " | ".join(row), flush=True)
     both = np.all([[ok for ok, _ in res[v]] for v in res], axis=0)
     for label in res:
