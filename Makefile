@@ -28,6 +28,8 @@ GEN_panda_dual_orientation := --size 50000 --scenes 2000
 TRAIN_panda_orientation := --validity-steps 6000 --distance-steps 16000 --distance-loss l1
 TRAIN_panda_dual := --cvae-steps 40000 --cvae-latent 13 --cvae-beta 0.03 --validity-steps 12000 --distance-steps 8000 --distance-loss l1
 TRAIN_panda_dual_orientation := --cvae-steps 40000 --cvae-latent 9 --validity-steps 12000 --distance-steps 8000 --distance-loss l1
+# the dual arms' second validity head (validity_geometry.pt: the scene as explicit geometry), on the same CVAE and labels
+GEOMETRY_HEAD := --only validity --validity-newton-steps 3 --validity-sphere-input --validity-hidden 128 128 128 --validity-steps 8000 --validity-patience 40
 models: setup
 	for s in $(SCENARIOS); do \
 	  case $$s in \
@@ -39,5 +41,8 @@ models: setup
 	  .venv/bin/lpo-planner generate --scenario $$s --out data $$gen && \
 	  echo "$$s: data in $$((SECONDS - start)) s" && \
 	  .venv/bin/lpo-planner train --scenario $$s --data data --out models/$$s $$train || exit 1; \
+	  if [ $$s != panda_orientation ]; then \
+	    .venv/bin/lpo-planner train --scenario $$s --data data --out models/$$s $(GEOMETRY_HEAD) || exit 1; \
+	  fi; \
 	  echo "$$s: data and models in $$((SECONDS - start)) s"; \
 	done

@@ -178,11 +178,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     for attr, section in (("cvae_steps", cfg.cvae), ("validity_steps", cfg.validity), ("distance_steps", cfg.distance)):
         if getattr(args, attr) is not None:
             section.steps = getattr(args, attr)
+    if args.validity_patience is not None:
+        if args.validity_patience < 1:
+            raise ValueError(f"--validity-patience must be >= 1, got {args.validity_patience}")
+        cfg.validity.patience = args.validity_patience
     for attr, section in (("validity_features", cfg.validity), ("distance_features", cfg.distance)):
         if getattr(args, attr) is not None:
             section.features = getattr(args, attr)
-    if args.cvae_hidden is not None:
-        cfg.cvae.hidden = tuple(args.cvae_hidden)
+    for attr, section in (("cvae_hidden", cfg.cvae), ("validity_hidden", cfg.validity)):
+        sizes = getattr(args, attr)
+        if sizes is not None:
+            if min(sizes) < 1:
+                raise ValueError(f"--{attr.replace('_', '-')} sizes must be >= 1, got {sizes}")
+            section.hidden = tuple(sizes)
     if args.cvae_beta is not None:
         cfg.cvae.beta_max = args.cvae_beta
     if args.cvae_latent is not None:
@@ -215,6 +223,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         if args.validity_newton_steps and args.paper_heads:
             raise ValueError("--validity-newton-steps needs the D(z, c) heads (drop --paper-heads)")
         cfg.validity.newton_steps = args.validity_newton_steps
+    if args.validity_sphere_input:
+        if not cfg.validity.newton_steps:
+            raise ValueError("--validity-sphere-input needs --validity-newton-steps > 0")
+        cfg.validity.sphere_input = True
     if args.distance_envelope_input:
         if args.paper_heads:
             raise ValueError("--distance-envelope-input needs the D(z, c) heads (drop --paper-heads)")
@@ -294,7 +306,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
             kwargs["interval"] = args.interval
         else:
             print(f"note: --interval is for the LPO planner; {args.planner} ignores it")
-    from .planning.factory import planner_for_problem
+    from .planning.factory import LEARNED_PLANNERS, planner_for_problem
+
+    if args.validity_head != "default":
+        if args.planner in LEARNED_PLANNERS and "validity" in LEARNED_PLANNERS[args.planner]:
+            kwargs["validity_head"] = args.validity_head
+        else:
+            print(f"note: --validity-head is for the planners with a validity network; {args.planner} ignores it")
 
     planner = planner_for_problem(args.planner, scenario, problem, args.models, **kwargs)
     result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=args.time_limit, seed=args.seed)
@@ -365,10 +383,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="short schedules, to check the pipeline")
     p.add_argument("--cvae-steps", type=int, help="CVAE optimiser steps (default 30000)")
     p.add_argument("--validity-steps", type=int, help="validity network steps (default 3000)")
+    p.add_argument("--validity-patience", type=int,
+                   help="validations (every 200 steps) without a better validation error before the validity "
+                        "network stops early (default 5)")
     p.add_argument("--validity-labels-per-class", type=int,
                    help="valid and invalid labels per training scene (default 100, the reference's; test scenes keep 100)")
     p.add_argument("--distance-steps", type=int, help="distance network steps (default 4000)")
     p.add_argument("--cvae-hidden", type=int, nargs="+", help="CVAE hidden layer sizes (default 512 512)")
+    p.add_argument("--validity-hidden", type=int, nargs="+", help="validity head hidden layer sizes (default 256 256 256)")
     p.add_argument("--cvae-beta", type=float, help="KL weight before the z_dim/x_dim scaling (default 0.1, the reference's)")
     p.add_argument("--cvae-latent", type=int, help="size of z (default: the scenario's n - l, the paper's)")
     p.add_argument("--cvae-manifold-weight", type=float,
@@ -391,6 +413,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--validity-newton-steps", type=int,
                    help="the validity head also takes the iterate after this many Newton steps of the "
                         "projection from D(z, c) (default 0: none; our addition)")
+    p.add_argument("--validity-sphere-input", action="store_true",
+                   help="the validity head also takes the joint poses and envelope sphere clearances in the "
+                        "scene's SDF at that iterate (needs --validity-newton-steps; our addition)")
     p.add_argument("--distance-envelope-input", action="store_true",
                    help="the distance head also takes the envelope clearance of D(z, c) in the scene's SDF (our addition)")
     p.add_argument("--distance-loss", choices=["mse", "l1"], default="mse",
@@ -411,6 +436,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default="cbirrt2", help="registered planner name (default cbirrt2)")
     p.add_argument("--interval", type=int, default=None,
                    help="LPO check interval (the LPO planner only; other planners ignore it and say so)")
+    p.add_argument("--validity-head", default="default",
+                   help="the learned planners' validity network: default, or geometry (the dual-arm models' "
+                        "more accurate, slower head)")
     p.add_argument("--time-limit", type=float, default=60.0, help="seconds (default 60)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", default=None, help="save the timed path to FILE (.npz or .json)")

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .networks.bundle import ScenarioModels, load_models
+from .networks.bundle import VALIDITY_HEADS, ScenarioModels, load_models
 from .planning import PLANNERS, PlanResult, PlanStatus, make_planner
 from .planning.base import Planner
 from .planning.factory import DEFAULT_MODELS_ROOT, LEARNED_PLANNERS
@@ -85,6 +85,8 @@ class ServiceConfig:
         include_fixed_objects: check the scenario's fixed objects (shelf / tables) exactly too.
         seed: default seed; 0 draws a fresh one per request.
         warm_up: run every network once at start so the first request is not slow.
+        validity_heads: per scenario, the validity network its learned planners use
+            (``networks.bundle.VALIDITY_HEADS``); scenarios not named use "default".
     """
 
     scenarios: tuple[str, ...] = SCENARIO_NAMES
@@ -102,6 +104,7 @@ class ServiceConfig:
     include_fixed_objects: bool = True
     seed: int = 0
     warm_up: bool = True
+    validity_heads: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         scenarios = tuple(self.scenarios)
@@ -112,6 +115,10 @@ class ServiceConfig:
             raise ValueError(f"scenarios must be a non-empty subset of {list(SCENARIO_NAMES)}, got {list(scenarios)}")
         if self.default_scenario not in scenarios:
             raise ValueError(f"default_scenario {self.default_scenario!r} is not among the served scenarios {list(scenarios)}")
+        for name, head in self.validity_heads.items():
+            if name not in scenarios or head not in VALIDITY_HEADS:
+                raise ValueError(f"validity_heads entry {name}={head} needs a served scenario ({', '.join(scenarios)}) "
+                                 f"and a known head ({', '.join(VALIDITY_HEADS)})")
         if self.default_planner not in SERVICE_PLANNERS:
             raise ValueError(f"default_planner {self.default_planner!r} is not one of {list(SERVICE_PLANNERS)}")
         if int(self.lpo_interval) < 1:
@@ -234,7 +241,8 @@ class PlanningService:
     def __post_init__(self) -> None:
         self.scenarios: dict[str, Scenario] = {name: load_scenario(name) for name in self.config.scenarios}
         self.models: dict[str, ScenarioModels] = {
-            name: load_models(self.config.models_dir / name, s, ("cvae", "validity", "distance"))
+            name: load_models(self.config.models_dir / name, s, ("cvae", "validity", "distance"),
+                              self.config.validity_heads.get(name, "default"))
             for name, s in self.scenarios.items()
         }
         self._cache: dict[tuple, Planner] = {}

@@ -64,6 +64,10 @@ def test_rows_and_summary_statistics():
     assert all(r.planner in PLANNERS for r in DEFAULT_ROWS)
     assert [r.label for r in select_rows(["ompl_rrtconnect", "lcbirrt_lpo"])] == labels[4:]
     assert dict(select_rows(["lcbirrt_lpo_i10"])[0].options) == {"interval": 10}
+    # the geometry-head row runs only when named, after the default rows
+    assert [r.label for r in select_rows(["lcbirrt_lpo_i5_geometry", "lcbirrt_lpo_i5"])] == [
+        "lcbirrt_lpo_i5", "lcbirrt_lpo_i5_geometry"]
+    assert dict(select_rows(["lcbirrt_lpo_i5_geometry"])[0].options) == {"interval": 5, "validity_head": "geometry"}
     with pytest.raises(ValueError, match="unknown planner row"):
         select_rows(["rrt_star"])
 

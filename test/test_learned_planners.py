@@ -166,6 +166,26 @@ def test_learned_planners_solve_an_obstructed_problem_of_every_scenario(scenario
     independent_check(scenario, problem, result.path)
 
 
+@pytest.mark.parametrize("scenario_name, index", [("panda_dual", 6), ("panda_dual_orientation", 7)])
+def test_the_geometry_validity_head_plans_an_obstructed_dual_arm_problem(scenario_name, index):
+    """The dual-arm models' second validity head (the scene as explicit geometry) plans in
+    place of the default one, and the path passes the independent check."""
+    from lpo_planner.planning.factory import planner_for_problem
+
+    scenario = load_scenario(scenario_name)
+    problem = load_problem(scenario, index)
+    planner = planner_for_problem("lcbirrt_lpo", scenario, problem, validity_head="geometry")
+    assert planner.models.validity.sphere_input > 0
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    print(f"{scenario_name} {index} geometry head: {result.summary()}")
+    assert result.status is PlanStatus.SOLVED, result.message
+    independent_check(scenario, problem, result.path)
+    with pytest.raises(ValueError, match="unknown validity head 'exact'"):
+        planner_for_problem("lcbirrt_lpo", scenario, problem, validity_head="exact")
+    with pytest.raises(ValueError, match="cbirrt2 has no networks"):
+        planner_for_problem("cbirrt2", scenario, problem, validity_head="geometry")
+
+
 @pytest.mark.parametrize("name", ["lcbirrt_lpo", "latent_sampling"])
 def test_same_seed_same_path_on_one_planner_object(setup, name):
     """Nothing left from one query (sample buffers) changes the next."""

@@ -23,5 +23,7 @@ def test_shipped_models_score_like_their_card(name):
     print(name, got)
     assert got["cvae"]["prior_projection_rate"] >= held["cvae"]["prior_projection_rate"] - 0.05
     assert got["validity"]["accuracy"] >= held["validity"]["accuracy"] - 0.1
+    if name != "panda_orientation":  # the dual arms' second validity head, the scene as geometry
+        assert got["validity_geometry"]["accuracy"] >= held["validity_geometry"]["accuracy"] - 0.1
     assert got["distance"]["mae_m"] <= held["distance"]["mae_m"] + 0.02
     assert got["distance"]["sign_agreement"] >= held["distance"]["sign_agreement"] - 0.1

@@ -114,3 +114,20 @@ def test_snapshot_encoding_matches_the_planners_own(service, orientation):
     assert torch.equal(view.features[0], v) and torch.equal(view.features[1], d)
     planner = service.planner_for(snap, orientation, "lcbirrt_lpo", 5)
     assert planner.grid_features is view.features
+
+
+def test_the_service_serves_a_scenario_with_its_named_validity_head():
+    """``validity_heads`` picks a scenario's validity network; a bad entry or a missing file is
+    named before the service starts."""
+    from lpo_planner.networks.bundle import ModelError
+
+    svc = PlanningService(ServiceConfig(scenarios=("panda_dual",), default_scenario="panda_dual",
+                                        validity_heads={"panda_dual": "geometry"}, warm_up=False))
+    assert svc.models["panda_dual"].validity.sphere_input > 0
+    with pytest.raises(ValueError, match="validity_heads entry panda_dual=exact"):
+        ServiceConfig(scenarios=("panda_dual",), default_scenario="panda_dual", validity_heads={"panda_dual": "exact"})
+    with pytest.raises(ValueError, match="validity_heads entry panda_dual=geometry needs a served scenario"):
+        ServiceConfig(scenarios=("panda_orientation",), validity_heads={"panda_dual": "geometry"})
+    with pytest.raises(ModelError, match="validity_geometry.pt: missing"):
+        PlanningService(ServiceConfig(scenarios=("panda_orientation",), validity_heads={"panda_orientation": "geometry"},
+                                      warm_up=False))

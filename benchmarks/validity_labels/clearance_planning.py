@@ -19,16 +19,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import torch
 
-from lpo_planner.batch_kinematics import BatchKinematics
-from lpo_planner.clearance import EnvelopeClearance
 from lpo_planner.constraints import newton_iterates
 from lpo_planner.planning import latent_models
 from lpo_planner.planning.factory import planner_for_problem
 from lpo_planner.problems import load_problem, load_problem_set
 from lpo_planner.scenarios import load_scenario
+from lpo_planner.sphere_features import SphereFeatures
 
 from clearance_features import features  # this folder's script
 
@@ -42,47 +40,36 @@ def _patched_init(self, models, occupancy, sdf, condition, features_=None):
 
 
 class FastHead:
-    """The MLP and its features in numpy for one scene and condition (``features``' layout)."""
+    """The MLP and its features in numpy for one scene and condition (``features``' layout;
+    the geometry from ``sphere_features.SphereFeatures``)."""
 
     def __init__(self, scenario, cvae, net: torch.nn.Sequential, mean: np.ndarray, std: np.ndarray, k: int,
                  condition: np.ndarray, sdf) -> None:
         self.scenario, self.k, self.sdf = scenario, k, sdf
         self.c = np.asarray(condition, dtype=np.float64).reshape(1, -1)
-        self.env = EnvelopeClearance(scenario, self.c[0])
-        self.model, self.data = self.env.model, self.env.data  # _centres reads this data
-        self.kin = BatchKinematics(self.model, [])
-        centre, half = cvae.q_norm.centre.numpy().astype(np.float64), cvae.q_norm.half_range.numpy().astype(np.float64)
+        self.geometry = SphereFeatures(scenario, self.c[0])
+        self.centre = cvae.q_norm.centre.numpy().astype(np.float64)
+        self.half = cvae.q_norm.half_range.numpy().astype(np.float64)
         with torch.no_grad():
-            cn = cvae.condition(torch.as_tensor(self.c, dtype=torch.float32)).numpy()[0]
-        self.centre, self.half, self.cn, self.mean, self.std = centre, half, cn, mean, std
+            self.cn = cvae.condition(torch.as_tensor(self.c, dtype=torch.float32)).numpy()[0]
         lin = [m for m in net if isinstance(m, torch.nn.Linear)]
-        self.w = [m.weight.detach().numpy().T.copy() for m in lin]
-        self.b = [m.bias.detach().numpy().copy() for m in lin]
+        w = [m.weight.detach().double().numpy().T for m in lin]
+        b = [m.bias.detach().double().numpy() for m in lin]
+        # the input standardisation folded into the first layer; the condition's columns into its bias
+        nq, nc = len(self.centre), len(self.cn)
+        varies = std > 1e-4  # a constant column (a base joint's pose) standardises to 0
+        w0 = np.where(varies[:, None], w[0] / std[:, None], 0.0)
+        b[0] = b[0] - (np.where(varies, mean / std, 0.0)) @ w[0] + self.cn @ w0[nq:nq + nc]
+        self.w_q, self.w_geo = w0[:nq].astype(np.float32), w0[nq + nc:].astype(np.float32)
+        self.w = [x.astype(np.float32) for x in w[1:]]
+        self.b = [x.astype(np.float32) for x in b]
 
     def logits(self, q: np.ndarray) -> np.ndarray:
         """q (n, nq) iterates, radians -> (n,) logits."""
-        n, nj = len(q), self.model.njoints
-        if n >= 32:  # stacked forward kinematics
-            rot, pos = self.kin.joints(q)
-            poses = np.concatenate([pos[1:], rot[1:].reshape(nj - 1, n, 9)], 2).transpose(1, 0, 2).reshape(n, -1)
-            ids = self.env.joint_ids
-            centres = ((rot[ids] @ self.env.local_m[:, None, :, None])[..., 0] + pos[ids]).transpose(1, 0, 2)
-        else:
-            poses = np.empty((n, 12 * (nj - 1)))
-            centres = np.empty((n, len(self.env.radii_m), 3))
-            for i in range(n):
-                pin.forwardKinematics(self.model, self.data, q[i])
-                oMi = self.data.oMi
-                poses[i] = np.concatenate([np.concatenate([oMi[j].translation, oMi[j].rotation.ravel()])
-                                           for j in range(1, nj)])
-                centres[i] = self.env._centres()
-        clr = self.sdf.interpolate(centres.reshape(-1, 3)).reshape(n, -1) - self.env.radii_m
-        x = np.concatenate([(q - self.centre) / self.half, np.tile(self.cn, (n, 1)), poses, 10.0 * clr.clip(-0.1, 0.3)], 1)
-        x = ((x - self.mean) / self.std).astype(np.float32)
-        for w, b in zip(self.w[:-1], self.b[:-1]):
-            x = x @ w + b
-            x = np.where(x > 0, x, 0.01 * x)
-        return (x @ self.w[-1] + self.b[-1])[:, 0]
+        x = ((q - self.centre) / self.half).astype(np.float32) @ self.w_q + self.geometry(q, self.sdf) @ self.w_geo + self.b[0]
+        for w, b in zip(self.w, self.b[1:]):
+            x = np.maximum(x, np.float32(0.01) * x) @ w + b
+        return x[:, 0]
 
 
 SPENT = collections.Counter()  # validity query seconds, calls and rows in the current plan

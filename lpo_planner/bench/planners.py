@@ -64,21 +64,28 @@ DEFAULT_ROWS: tuple[PlannerRow, ...] = (
     PlannerRow("ompl_rrtconnect", "ompl_rrtconnect"),
 )
 """Every row of the paper's table plus the OMPL peer, in table order."""
+EXTRA_ROWS: tuple[PlannerRow, ...] = (
+    PlannerRow("lcbirrt_lpo_i5_geometry", "lcbirrt_lpo", (("interval", 5), ("validity_head", "geometry"))),
+)
+"""Rows run only when named by label: LCBiRRT-LPO with the geometry validity head
+(``networks.bundle.VALIDITY_HEADS``; the dual-arm model folders ship one)."""
 
 
 def select_rows(names: Sequence[str] | None) -> tuple[PlannerRow, ...]:
     """The rows named by labels or planner names (a planner name selects all its rows, e.g.
-    ``lcbirrt_lpo`` the four intervals), in table order; None or empty: every row. Raises
+    ``lcbirrt_lpo`` the four intervals), in table order, then the ``EXTRA_ROWS`` named; None or
+    empty: every default row. Raises
     ValueError naming an unknown one."""
     if not names:
         return DEFAULT_ROWS
-    known = {r.label for r in DEFAULT_ROWS} | {r.planner for r in DEFAULT_ROWS}
+    known = {r.label for r in DEFAULT_ROWS + EXTRA_ROWS} | {r.planner for r in DEFAULT_ROWS}
     unknown = [n for n in names if n not in known]
     if unknown:
-        raise ValueError(f"unknown planner row(s) {', '.join(unknown)}; known: {', '.join(r.label for r in DEFAULT_ROWS)}"
-                         " (or a planner name for all its rows)")
+        raise ValueError(f"unknown planner row(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(r.label for r in DEFAULT_ROWS + EXTRA_ROWS)} (or a planner name for all its rows)")
     wanted = set(names)
-    return tuple(r for r in DEFAULT_ROWS if r.label in wanted or r.planner in wanted)
+    return tuple(r for r in DEFAULT_ROWS if r.label in wanted or r.planner in wanted) + tuple(
+        r for r in EXTRA_ROWS if r.label in wanted)
 
 
 @dataclass

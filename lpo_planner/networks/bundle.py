@@ -1,7 +1,8 @@
 """Saving and loading a scenario's networks, with checks, and their model card.
 
 A model folder (``models/<scenario>/``) holds ``cvae.pt``, ``validity.pt``, ``distance.pt`` (each
-``{"config": ..., "state_dict": ...}``) and ``model_card.json`` (architecture, hyperparameters,
+``{"config": ..., "state_dict": ...}``), optionally a second validity head
+``validity_geometry.pt`` (``VALIDITY_HEADS``), and ``model_card.json`` (architecture, hyperparameters,
 data sizes, seeds, training time and machine, held-out metrics). The loader checks that each
 file exists, is readable, and matches the scenario (configuration size, condition size, grid
 shape), that the heads' latent size is the CVAE's, and names the file and the reason otherwise.
@@ -17,10 +18,14 @@ import torch
 from torch import nn
 
 from ..scenarios import Scenario
+from ..sphere_features import sphere_feature_size
 from .cvae import CVAE
 from .scene_nets import DistanceNet, ValidityNet
 
 NETWORK_FILES = {"cvae": "cvae.pt", "validity": "validity.pt", "distance": "distance.pt"}
+VALIDITY_HEADS = {"default": "validity.pt", "geometry": "validity_geometry.pt"}
+"""The validity heads a model folder may hold: the planner's default, and a ``sphere_input``
+head (``networks.scene_nets``: the scene as explicit geometry; more accurate, slower to query)."""
 CARD_FILE = "model_card.json"
 GRID_SHAPE = (32, 32, 32)
 
@@ -33,7 +38,7 @@ def build_network(kind: str, scenario: Scenario, latent_dim: int | None = None, 
     """A fresh network of ``kind`` ("cvae", "validity", "distance") sized for ``scenario``;
     ``latent_dim`` is the size of z (None: the scenario's n - l, the paper's choice), ``config``
     overrides architecture options (hidden, features, encoder, decoded_input, newton_steps,
-    envelope_input)."""
+    envelope_input, sphere_input)."""
     con = scenario.constraint
     dz = scenario.latent_dim if latent_dim is None else int(latent_dim)
     if dz < 1:
@@ -52,10 +57,12 @@ def _expected(kind: str, scenario: Scenario) -> dict:
             "cond_dim": scenario.constraint.condition_dim, "grid_shape": list(GRID_SHAPE)}
 
 
-def save_network(folder: Path, kind: str, scenario: Scenario, net: nn.Module, config: dict) -> Path:
-    """Write ``folder/<kind>.pt`` atomically; ``config`` are the kwargs of ``build_network``."""
+def save_network(folder: Path, kind: str, scenario: Scenario, net: nn.Module, config: dict,
+                 file: str | None = None) -> Path:
+    """Write ``folder/<kind>.pt`` (or ``folder/<file>``) atomically; ``config`` are the kwargs of
+    ``build_network``."""
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / NETWORK_FILES[kind]
+    path = folder / (file or NETWORK_FILES[kind])
     tmp = path.with_suffix(".tmp")
     meta = {**_expected(kind, scenario), "latent_dim": int(net.latent_dim)}
     config = {**config, "latent_dim": int(net.latent_dim)}
@@ -64,11 +71,14 @@ def save_network(folder: Path, kind: str, scenario: Scenario, net: nn.Module, co
     return path
 
 
-def load_network(folder: Path, kind: str, scenario: Scenario) -> nn.Module:
-    """Read and check ``folder/<kind>.pt``; raises ModelError naming the file and the reason."""
-    path = Path(folder) / NETWORK_FILES[kind]
+def load_network(folder: Path, kind: str, scenario: Scenario, file: str | None = None) -> nn.Module:
+    """Read and check ``folder/<kind>.pt`` (or ``folder/<file>``); raises ModelError naming the
+    file and the reason."""
+    path = Path(folder) / (file or NETWORK_FILES[kind])
     if not path.is_file():
-        raise ModelError(f"{path}: missing (train it with: lpo-planner train --scenario {scenario.name})")
+        how = (" --only validity --validity-newton-steps 3 --validity-sphere-input"
+               if file == VALIDITY_HEADS["geometry"] else "")
+        raise ModelError(f"{path}: missing (train it with: lpo-planner train --scenario {scenario.name}{how})")
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated or not a torch file
@@ -86,6 +96,9 @@ def load_network(folder: Path, kind: str, scenario: Scenario) -> nn.Module:
                          f"{latent_dim!r} in its configuration")
     if "hidden" in config:
         config["hidden"] = tuple(config["hidden"])
+    if config.get("sphere_input") and config["sphere_input"] != sphere_feature_size(scenario):
+        raise ModelError(f"{path}: takes {config['sphere_input']} geometry inputs, but scenario {scenario.name} "
+                         f"has {sphere_feature_size(scenario)} (12 per joint and one per envelope sphere)")
     net = build_network(kind, scenario, **config)
     try:
         net.load_state_dict(blob["state_dict"])
@@ -105,15 +118,19 @@ class ScenarioModels:
     card: dict = field(default_factory=dict)
 
 
-def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("cvae", "validity", "distance")) -> ScenarioModels:
-    """Load a model folder; every name in ``require`` must be present and valid."""
+def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("cvae", "validity", "distance"),
+                validity_head: str = "default") -> ScenarioModels:
+    """Load a model folder; every name in ``require`` must be present and valid. The validity
+    network comes from the file of ``validity_head`` (``VALIDITY_HEADS``)."""
+    if validity_head not in VALIDITY_HEADS:
+        raise ValueError(f"unknown validity head {validity_head!r}; known: {', '.join(VALIDITY_HEADS)}")
     folder = Path(folder)
     if not folder.is_dir():
         raise ModelError(f"{folder}: model folder missing for scenario {scenario.name}")
-    nets = {}
-    for kind in NETWORK_FILES:
-        if kind in require or (folder / NETWORK_FILES[kind]).exists():
-            nets[kind] = load_network(folder, kind, scenario)
+    nets, files = {}, {**NETWORK_FILES, "validity": VALIDITY_HEADS[validity_head]}
+    for kind, file in files.items():
+        if kind in require or (folder / file).exists():
+            nets[kind] = load_network(folder, kind, scenario, file)
     if "cvae" not in nets:
         raise ModelError(f"{folder}: the CVAE is required")
     card_path = folder / CARD_FILE
@@ -125,7 +142,7 @@ def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("c
         if kind not in nets:
             continue
         if nets[kind].latent_dim != nets["cvae"].latent_dim:
-            raise ModelError(f"{folder / NETWORK_FILES[kind]}: latent_dim is {nets[kind].latent_dim}, but "
+            raise ModelError(f"{folder / files[kind]}: latent_dim is {nets[kind].latent_dim}, but "
                              f"{NETWORK_FILES['cvae']} has {nets['cvae'].latent_dim} (train them together)")
         nets[kind].attach_cvae(nets["cvae"])
         nets[kind].attach_constraint(scenario.constraint)

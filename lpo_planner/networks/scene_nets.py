@@ -20,6 +20,13 @@ check of D(z, c) agrees with it in only 64 % of the samples, of the one-step ite
 (benchmarks/validity_labels/). The iterate comes from numpy (``constraints.newton_iterates``,
 ``attach_constraint``), so it carries no gradient; training passes it precomputed.
 
+With ``sphere_input`` F > 0 (validity heads with ``newton_steps`` only; our addition) the head
+also sees the scene as explicit geometry at that iterate: its joint poses and the clearance of
+each envelope sphere in the scene's SDF (``sphere_features``, F columns, standardised by the
+training set's mean and spread, kept as buffers). On the dual arm this lifts held-out accuracy
+from 76-79 % to about 91 % (README, Shipped models). It needs the scenario
+(``attach_envelope``) and, when not precomputed, the scene's SDF.
+
 With ``envelope_input`` (distance heads only; our addition) the head also takes the clearance
 of D(z, c)'s envelope spheres in the scene's SDF (the label's formula, evaluated at the decode
 instead of the configuration; ``envelope_clearance``), so it learns the correction from the
@@ -36,6 +43,7 @@ from torch import nn
 
 from ..constraints import newton_iterates
 from ..sdf import SignedDistanceField
+from ..sphere_features import sphere_features_rows
 from .grid_encoders import make_grid_encoder, sdf_input
 from .layers import Normalizer
 
@@ -60,12 +68,12 @@ class SceneHead(nn.Module):
         latent_dim, cond_dim: sizes of z and c; c_lower, c_upper: condition bounds.
         features: grid feature size; encoder: "conv" or "mlp"; hidden: head layer sizes.
         activation: head nonlinearity.
-        decoded_input, newton_steps, envelope_input: the extra inputs (module docstring).
+        decoded_input, newton_steps, envelope_input, sphere_input: the extra inputs (module docstring).
     """
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int, encoder: str,
                  hidden: tuple[int, ...], activation: type[nn.Module], decoded_input: int = 0,
-                 newton_steps: int = 0, envelope_input: bool = False) -> None:
+                 newton_steps: int = 0, envelope_input: bool = False, sphere_input: int = 0) -> None:
         super().__init__()
         self.latent_dim, self.cond_dim = latent_dim, cond_dim
         self.decoded_input = int(decoded_input)
@@ -79,10 +87,19 @@ class SceneHead(nn.Module):
         """The head also takes the envelope clearance of D(z, c) in the scene's SDF."""
         if self.envelope_input and (self.newton_steps or not self.decoded_input):
             raise ValueError("envelope_input needs decoded_input and excludes newton_steps")
+        self.sphere_input = int(sphere_input)
+        """Geometry columns (``sphere_features``) the head also takes at the iterate, 0: none."""
+        if self.sphere_input < 0 or (self.sphere_input and not self.newton_steps):
+            raise ValueError(f"sphere_input must be >= 0 and needs newton_steps, got {sphere_input} "
+                             f"with newton_steps {newton_steps}")
+        if self.sphere_input:
+            self.register_buffer("sphere_mean", torch.zeros(self.sphere_input))
+            self.register_buffer("sphere_std", torch.ones(self.sphere_input))
         self.c_norm = Normalizer(c_lower, c_upper) if cond_dim else None
         self.encoder = make_grid_encoder(encoder, features)
         q_inputs = self.decoded_input * (2 if self.newton_steps else 1)
-        self.head = _mlp([latent_dim + cond_dim + features + q_inputs + int(self.envelope_input), *hidden, 1],
+        self.head = _mlp([latent_dim + cond_dim + features + q_inputs + int(self.envelope_input) + self.sphere_input,
+                          *hidden, 1],
                          activation)
         self._cvae: list = []  # a plain list: the CVAE is not a submodule (not in this head's weights)
         self._constraint: list = []
@@ -138,6 +155,24 @@ class SceneHead(nn.Module):
         q_k = self.newton_iterates(flat_q, flat_c)
         return torch.as_tensor(q_k.reshape(q_hat.shape), dtype=z.dtype, device=z.device)
 
+    def sphere_extra(self, z: torch.Tensor, c: torch.Tensor, sdf: SignedDistanceField) -> torch.Tensor:
+        """A ``sphere_input`` head's extra input for one scene: the Newton iterate of each D(z, c)
+        (radians) followed by its ``sphere_features`` in ``sdf``, z's shape with nq + F last; no
+        gradient."""
+        q_k = self.newton_input(z, c)
+        flat_q = q_k.detach().double().cpu().numpy().reshape(-1, q_k.shape[-1])
+        flat_c = c.detach().double().cpu().numpy().reshape(len(flat_q), c.shape[-1])
+        geo = torch.as_tensor(sphere_features_rows(self.scenario, flat_q, flat_c, sdf), dtype=z.dtype, device=z.device)
+        return torch.cat([q_k, geo.reshape(*q_k.shape[:-1], -1)], dim=-1)
+
+    def set_sphere_scale(self, geometry: torch.Tensor) -> None:
+        """Standardise the geometry input by the mean and spread of ``geometry`` (N, F), the
+        training set's; columns that do not vary (a base joint's pose) keep spread 1."""
+        flat = geometry.reshape(-1, self.sphere_input).double()
+        std = flat.std(0)
+        self.sphere_mean.copy_(flat.mean(0))
+        self.sphere_std.copy_(torch.where(std > 1e-4, std, torch.ones_like(std)))
+
     def encode(self, grid: torch.Tensor) -> torch.Tensor:
         """(S, 32, 32, 32) grids -> (S, features)."""
         return self.encoder(self.prepare(grid))
@@ -149,7 +184,8 @@ class SceneHead(nn.Module):
                      extra: torch.Tensor | None = None, sdf: SignedDistanceField | None = None) -> torch.Tensor:
         """features (S, F) or (F,), z (S, N, dz) or (N, dz), c likewise -> (S, N) or (N,).
         ``extra``: the precomputed extra input, when the head takes one: a ``newton_steps``
-        head's iterates (z's shape, nq last, radians; else ``newton_input`` computes them) or an
+        head's iterates (z's shape, nq last, radians; else ``newton_input`` computes them), a
+        ``sphere_input`` head's ``sphere_extra`` (else computed from ``sdf``), or an
         ``envelope_input`` head's clearances (z's shape without dz, metres; else computed from
         ``sdf``, one scene's)."""
         parts = [z, self.c_norm(c) if self.c_norm is not None else c,
@@ -159,7 +195,14 @@ class SceneHead(nn.Module):
                 raise RuntimeError("this head takes the decoded configuration: attach_cvae(cvae) first")
             cvae = self._cvae[0]
             parts.append(cvae.q_norm(cvae.decode(z, c)))
-            if self.newton_steps:
+            if self.sphere_input:
+                if extra is None:
+                    if sdf is None:
+                        raise ValueError("this head takes the scene's geometry: pass the scene's sdf (or extra)")
+                    extra = self.sphere_extra(z, c, sdf)
+                nq = self.decoded_input
+                parts += [cvae.q_norm(extra[..., :nq]), (extra[..., nq:] - self.sphere_mean) / self.sphere_std]
+            elif self.newton_steps:
                 parts.append(cvae.q_norm(self.newton_input(z, c) if extra is None else extra))
             if self.envelope_input:
                 if extra is None:
@@ -178,12 +221,15 @@ class ValidityNet(SceneHead):
     """Outputs logits; ``probability`` applies the sigmoid. Input grid: occupancy (0/1)."""
 
     def __init__(self, latent_dim: int, cond_dim: int, c_lower, c_upper, features: int = 4, encoder: str = "conv",
-                 hidden: tuple[int, ...] = (256, 256, 256), decoded_input: int = 0, newton_steps: int = 0) -> None:
+                 hidden: tuple[int, ...] = (256, 256, 256), decoded_input: int = 0, newton_steps: int = 0,
+                 sphere_input: int = 0) -> None:
         super().__init__(latent_dim, cond_dim, c_lower, c_upper, features, encoder, hidden, nn.LeakyReLU, decoded_input,
-                         newton_steps)
+                         newton_steps, sphere_input=sphere_input)
 
-    def probability(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        return torch.sigmoid(self.head_forward(features, z, c))
+    def probability(self, features: torch.Tensor, z: torch.Tensor, c: torch.Tensor,
+                    sdf: SignedDistanceField | None = None) -> torch.Tensor:
+        """``head_forward``'s probabilities (a ``sphere_input`` head needs the scene's ``sdf``)."""
+        return torch.sigmoid(self.head_forward(features, z, c, sdf=sdf))
 
 
 class DistanceNet(SceneHead):

@@ -28,12 +28,16 @@ DEFAULT_MODELS_ROOT = _shipped_models_root()
 
 
 def planner_for_problem(name: str, scenario: Scenario, problem: Problem, models_root: Path | None = None,
-                        **options) -> Planner:
+                        validity_head: str = "default", **options) -> Planner:
     """``make_planner`` for ``problem``'s scene; learned planners get ``models_root/<scenario>``
-    (default: the shipped models) and the scene's occupancy grid and SDF. Raises ValueError
-    (ModelError) naming a missing or mismatched model file."""
+    (default: the shipped models), with the validity network of ``validity_head``
+    (``networks.bundle.VALIDITY_HEADS``), and the scene's occupancy grid and SDF. Raises
+    ValueError (ModelError) naming a missing or mismatched model file."""
     if name not in LEARNED_PLANNERS:
+        if validity_head != "default":
+            raise ValueError(f"validity_head {validity_head!r} is for the learned planners; {name} has no networks")
         return make_planner(name, scenario, problem.scene.boxes, **options)
-    models = load_models(Path(models_root or DEFAULT_MODELS_ROOT) / scenario.name, scenario, LEARNED_PLANNERS[name])
+    models = load_models(Path(models_root or DEFAULT_MODELS_ROOT) / scenario.name, scenario, LEARNED_PLANNERS[name],
+                         validity_head)
     extra = {} if name == "latent_sampling" else {"occupancy": problem.scene.occupancy, "sdf": problem.scene.sdf}
     return make_planner(name, scenario, problem.scene.boxes, models=models, **extra, **options)

@@ -9,7 +9,8 @@ float32, because a torch call on one sample costs ~0.3-1 ms of overhead for thes
 * ``NumpyEncoder``, ``NumpyDecoder``: the CVAE's encoder mean and decoder, the condition folded
   into every layer's bias;
 * ``NumpyHead``: the validity head (and, with its decoded input, the decoder; with its Newton
-  input, those Newton steps in numpy);
+  input, those Newton steps in numpy; with its geometry input, the iterate's joint poses and
+  sphere clearances);
 * ``NumpyDistanceGradient``: the distance head's value and its gradient with respect to z,
   back-propagated by hand through the head (ReLU) and, for a head that takes the decoded
   configuration, through the decoder (LeakyReLU); a head that takes the envelope clearance of
@@ -27,6 +28,7 @@ from ..clearance import EnvelopeClearance
 from ..networks.bundle import ScenarioModels
 from ..networks.scene_nets import ENVELOPE_INPUT_PER_M
 from ..sdf import SignedDistanceField
+from ..sphere_features import SphereFeatures
 
 
 def _f32(a) -> np.ndarray:
@@ -123,7 +125,7 @@ class _FoldedHead:
         k, nq = dz + len(const), net.decoded_input
         self.decoder = NumpyDecoder(cvae, c) if net.decoded_input else None
         self.w_q = _f32(w0[:, k:k + nq].T) if net.decoded_input else None
-        self.w_newton = _f32(w0[:, k + nq:].T) if net.newton_steps else None
+        self.w_newton = _f32(w0[:, k + nq:k + 2 * nq].T) if net.newton_steps else None
         self.w_env = _f32(w0[:, k + nq:].T * ENVELOPE_INPUT_PER_M) if net.envelope_input else None
         """An ``envelope_input`` head's first-layer weights of the clearance, per metre (1, width)."""
         self.w = [_f32(w0[:, :dz].T)] + [_f32(l.weight.detach().double().numpy().T) for l in layers[1:]]
@@ -134,11 +136,25 @@ class _FoldedHead:
 class NumpyHead(_FoldedHead):
     """The validity head: z (n, dz) -> logits (n,); a ``newton_steps`` head also runs those
     Newton steps from each decode (``constraints.newton_iterates``: ~30 us per step for one row,
-    ~8 us per row and step for a 1024-row sampling batch on the dual arm)."""
+    ~8 us per row and step for a 1024-row sampling batch on the dual arm), and a
+    ``sphere_input`` head then the iterate's geometry in the scene's ``sdf``
+    (``sphere_features.SphereFeatures``: ~0.1 ms for one row, ~20 us per row of a batch), its
+    standardisation folded into the first layer."""
 
-    def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None) -> None:
+    def __init__(self, net, features: torch.Tensor, c: torch.Tensor, cvae=None,
+                 sdf: SignedDistanceField | None = None) -> None:
         super().__init__(net, features, c, cvae)
         self._net, self._c = net, c[0].detach().double().numpy()
+        self.geometry = None
+        if net.sphere_input:
+            if sdf is None:
+                raise ValueError("this validity head takes the scene's geometry: pass the scene's sdf")
+            self.sdf, self.geometry = sdf, SphereFeatures(net.scenario, self._c)
+            w0 = net.head[0].weight.detach().double().numpy()
+            mean, std = net.sphere_mean.double().numpy(), net.sphere_std.double().numpy()
+            w_geo = w0[:, w0.shape[1] - net.sphere_input:].T / std[:, None]
+            self.w_geo = _f32(w_geo)
+            self.b[0] = _f32(self.b[0] - mean @ w_geo)
 
     def logit(self, z: np.ndarray) -> np.ndarray:
         """z (n, dz) -> logits (n,), float64."""
@@ -151,6 +167,8 @@ class NumpyHead(_FoldedHead):
                 d = self.decoder
                 q_k = self._net.newton_iterates(scaled.astype(np.float64) * d.half_range + d.centre, self._c)
                 extra = extra + _f32((q_k - d.centre) / d.half_range) @ self.w_newton
+                if self.geometry is not None:
+                    extra = extra + self.geometry(q_k, self.sdf) @ self.w_geo
         return _leaky_mlp(h, self.w, self.b, self.slope, extra)[:, 0].astype(np.float64)
 
 
@@ -225,7 +243,7 @@ class LatentModels:
         with torch.no_grad():
             self.v_feat, self.d_feat = features if features is not None else encode_scene(models, occupancy, sdf)
             self._encoder, self._decoder = NumpyEncoder(self.cvae, self.c), NumpyDecoder(self.cvae, self.c)
-            self._head = NumpyHead(self.validity, self.v_feat, self.c, self.cvae)
+            self._head = NumpyHead(self.validity, self.v_feat, self.c, self.cvae, sdf)
             self._grad = (NumpyDistanceGradient(self.distance, self.d_feat, self.c, self.cvae, sdf)
                           if self.distance is not None and self.d_feat is not None else None)
 

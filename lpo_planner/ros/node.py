@@ -78,6 +78,8 @@ PARAMETERS = {
     "default_planner": ("lcbirrt_lpo", _text(f"planner of requests with an empty planner field: {', '.join(SERVICE_PLANNERS)}")),
     "scenario_planners": (["panda_dual=cbirrt2", "panda_dual_orientation=cbirrt2"],
                           _text("per-scenario default planners, 'scenario=planner', overriding default_planner")),
+    "scenario_validity_heads": ([""], _text("per-scenario validity networks of the learned planners, 'scenario=head': "
+                                            "default, or geometry (the dual-arm models' more accurate, slower head)")),
     "lpo_interval": (5, _int("LPO on every lpo_interval-th REACHED event when a request says 0", 1, 1000)),
     "gamma": (0.8, _float("MoveNodeZ step size (paper Algorithm 3)", 1e-3, 100.0)),
     "n_max": (10, _int("MoveNodeZ steps (paper Algorithm 3)", 1, 1000)),
@@ -120,6 +122,14 @@ class PlannerNode(Node):
                 raise ValueError(f"scenario_planners entry {item!r} is not 'scenario=planner' with a known "
                                  f"scenario ({', '.join(SCENARIO_NAMES)}) and planner ({', '.join(SERVICE_PLANNERS)})")
             self.scenario_planners[scenario] = planner
+        validity_heads = {}
+        for item in p["scenario_validity_heads"]:
+            if not str(item):
+                continue  # the empty default (a ROS string array cannot be declared empty)
+            scenario, sep, head = str(item).partition("=")
+            if not sep:
+                raise ValueError(f"scenario_validity_heads entry {item!r} is not 'scenario=head'")
+            validity_heads[scenario] = head
         config = ServiceConfig(
             scenarios=tuple(p["scenarios"]), default_scenario=p["default_scenario"],
             models_dir=Path(p["models_dir"]) if p["models_dir"] else DEFAULT_MODELS_ROOT,
@@ -127,7 +137,7 @@ class PlannerNode(Node):
             n_max=int(p["n_max"]), default_planning_time_s=float(p["default_planning_time"]),
             max_planning_time_s=float(p["max_planning_time"]), velocity_scaling=float(p["velocity_scaling"]),
             acceleration_scaling=float(p["acceleration_scaling"]), map_timeout_s=float(p["map_timeout"]),
-            include_fixed_objects=bool(p["include_fixed_objects"]), seed=int(p["seed"]))
+            include_fixed_objects=bool(p["include_fixed_objects"]), seed=int(p["seed"]), validity_heads=validity_heads)
         t0 = time.perf_counter()
         self.service = PlanningService(config)
         self.get_logger().info(

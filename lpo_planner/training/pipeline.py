@@ -19,9 +19,10 @@ from tqdm import tqdm
 
 from ..bench.timing import machine_description
 from ..data.generate import code_version, load_manifold, save_npz_atomic
-from ..networks.bundle import CARD_FILE, build_network, load_network, save_network
+from ..networks.bundle import CARD_FILE, VALIDITY_HEADS, build_network, load_network, save_network
 from ..scenarios import Scenario
 from ..sdf import SignedDistanceField
+from ..sphere_features import sphere_feature_size
 from .common import pick_device
 from .cvae import CVAEConfig, train_cvae
 from .evaluate import evaluate_cvae, evaluate_distance, evaluate_validity
@@ -88,22 +89,29 @@ def _validity_labels(scenario, cvae, scenes: SceneSet, data_dir: Path, kind: str
 
 
 def _samples(grids: np.ndarray, rows, newton_head=None, progress: bool = False, envelope_head=None,
-             grid_spec=None) -> SceneSamples:
+             grid_spec=None, sdf_grids: np.ndarray | None = None) -> SceneSamples:
     """Rows (z, c, y) per scene as tensors, plus a head's extra input, computed once here: with
     ``newton_head`` (a validity head with ``newton_steps``) its Newton iterates of each
-    D(z, c); with ``envelope_head`` (a distance head with ``envelope_input``) the envelope
-    clearance of each D(z, c) in its scene's SDF (``grids`` are then SDFs on ``grid_spec``)."""
+    D(z, c), and for a ``sphere_input`` head their geometry in each scene's SDF (``sdf_grids``
+    on ``grid_spec``); with ``envelope_head`` (a distance head with ``envelope_input``) the
+    envelope clearance of each D(z, c) in its scene's SDF (``grids`` are then SDFs on ``grid_spec``)."""
     f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
     z, c = [f(r[0]) for r in rows], [f(r[1]) for r in rows]
+    field = lambda g: SignedDistanceField(np.asarray(g, dtype=np.float64), grid_spec)
     extra = None
-    if newton_head is not None:
+    if newton_head is not None and newton_head.sphere_input:
+        if sdf_grids is None or grid_spec is None:
+            raise ValueError("a sphere_input head's samples need the scenes' SDFs and grid")
+        bar = tqdm(zip(z, c, sdf_grids), total=len(z), desc=f"{newton_head.newton_steps} Newton steps + geometry",
+                   unit="scene", disable=not progress)
+        extra = [newton_head.sphere_extra(zi, ci, field(g)) for zi, ci, g in bar]
+    elif newton_head is not None:
         bar = tqdm(zip(z, c), total=len(z), desc=f"{newton_head.newton_steps} Newton steps", unit="scene",
                    disable=not progress)
         extra = [newton_head.newton_input(zi, ci) for zi, ci in bar]
     elif envelope_head is not None:
         with torch.no_grad():
-            extra = [envelope_head.envelope_clearance(zi, ci, SignedDistanceField(np.asarray(g, dtype=np.float64), grid_spec))
-                     for zi, ci, g in zip(z, c, grids)]
+            extra = [envelope_head.envelope_clearance(zi, ci, field(g)) for zi, ci, g in zip(z, c, grids)]
     return SceneSamples(f(grids), z, c, [f(r[2]) for r in rows], extra)
 
 
@@ -150,6 +158,8 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
                    "decoded_input": scenario.robot.nq if sc.decoded_input else 0}
         if kind == "validity" and sc.newton_steps:
             net_cfg["newton_steps"] = sc.newton_steps
+            if sc.sphere_input:
+                net_cfg["sphere_input"] = sphere_feature_size(scenario)
         elif sc.newton_steps:
             raise ValueError("newton_steps is for validity networks only (the distance gradient must flow)")
         if kind == "distance" and sc.envelope_input:
@@ -165,8 +175,12 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
             train_rows = _validity_labels(scenario, cvae, train_scenes, data_dir, "train", cfg)
             test_rows = _validity_labels(scenario, cvae, test_scenes, data_dir, "test", cfg)
             newton_head = net if sc.newton_steps else None
-            train_data = _samples(train_scenes.occupancy, train_rows, newton_head, cfg.progress)
-            test_data = _samples(test_scenes.occupancy, test_rows, newton_head, cfg.progress)
+            train_data = _samples(train_scenes.occupancy, train_rows, newton_head, cfg.progress,
+                                  grid_spec=scenario.grid, sdf_grids=train_scenes.sdf_m)
+            test_data = _samples(test_scenes.occupancy, test_rows, newton_head, cfg.progress,
+                                 grid_spec=scenario.grid, sdf_grids=test_scenes.sdf_m)
+            if net.sphere_input:
+                net.set_sphere_scale(torch.cat([e[:, scenario.robot.nq:] for e in train_data.extra]))
             res = train_scene_net(net, train_data, validity_loss, validity_val_metric, sc, f"validity {scenario.name}", cfg.progress)
             logits = torch.cat(predict(res.net, test_data)).numpy()
             metrics = evaluate_validity(logits, torch.cat(test_data.y).numpy() > 0.5)
@@ -178,12 +192,15 @@ def train_scenario(scenario: Scenario, data_dir: Path, out_dir: Path, only: tupl
             res.net.cpu().attach_cvae(frozen.cpu())
             metrics = evaluate_distance(scenario, cvae, res.net, test_scenes)
         net = res.net.cpu()
-        save_network(out_dir, kind, scenario, net, net_cfg)
-        card["networks"][kind] = {"config": asdict(sc), "steps": res.steps, "best_val": res.best_val,
+        # a sphere_input head is the second validity head, beside the planner's default
+        geometry = kind == "validity" and bool(net_cfg.get("sphere_input"))
+        save_network(out_dir, kind, scenario, net, net_cfg, VALIDITY_HEADS["geometry"] if geometry else None)
+        entry = "validity_geometry" if geometry else kind
+        card["networks"][entry] = {"config": asdict(sc), "steps": res.steps, "best_val": res.best_val,
                                   "train_time_s": res.train_time_s, "parameters": sum(p.numel() for p in net.parameters()),
                                   "train_scenes": len(train_scenes), "test_scenes": len(test_scenes), "held_out": metrics}
         if kind == "validity":
-            card["networks"][kind]["labels_per_class"] = {"train": cfg.validity_labels_per_class,
+            card["networks"][entry]["labels_per_class"] = {"train": cfg.validity_labels_per_class,
                                                           "test": TEST_LABELS_PER_CLASS}
     card["written"] = time.strftime("%Y-%m-%d %H:%M:%S")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -212,11 +229,19 @@ def evaluate_shipped(scenario: Scenario, model_dir: Path, data_dir: Path | None 
         scenes = load_scene_set(data_dir, "test", n_scenes)
         cfg = TrainConfig(workers=workers, progress=False)
         rows = _validity_labels(scenario, models.cvae, scenes, Path(tmp), "test", cfg)
-        logits = torch.cat(predict(models.validity, _samples(scenes.occupancy, rows))).numpy()
+        heads = {"validity": models.validity}
+        if (Path(model_dir) / VALIDITY_HEADS["geometry"]).is_file():
+            heads["validity_geometry"] = load_models(model_dir, scenario, ("cvae", "validity"), "geometry").validity
+        scores = {}
+        for entry, head in heads.items():
+            samples = _samples(scenes.occupancy, rows, head if head.newton_steps else None, grid_spec=scenario.grid,
+                               sdf_grids=scenes.sdf_m)
+            logits = torch.cat(predict(head, samples)).numpy()
+            scores[entry] = evaluate_validity(logits, np.concatenate([r[2] for r in rows]))
         return {
             "scenario": scenario.name,
             "test_scenes": len(scenes),
             "cvae": evaluate_cvae(scenario, models.cvae, q[-len(q) // 10:], c[-len(q) // 10:]),
-            "validity": evaluate_validity(logits, np.concatenate([r[2] for r in rows])),
+            **scores,
             "distance": evaluate_distance(scenario, models.cvae, models.distance, scenes),
         }

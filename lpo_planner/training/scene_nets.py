@@ -30,6 +30,9 @@ class SceneNetConfig:
     newton_steps: int = 0
     """Validity heads: Newton steps from D(z, c) to the iterate the head also takes
     (``networks.scene_nets``); 0: none."""
+    sphere_input: bool = False
+    """Validity heads with ``newton_steps``: the head also takes the joint poses and envelope
+    sphere clearances at the iterate (``sphere_features``; our addition)."""
     envelope_input: bool = False
     """Distance heads: the head also takes the envelope clearance of D(z, c) in the scene's SDF
     (``networks.scene_nets``; our addition)."""
@@ -53,13 +56,16 @@ class SceneNetConfig:
             raise ValueError(f"unknown distance loss {self.loss!r}; known: {', '.join(DISTANCE_LOSSES)}")
         if self.envelope_input and (self.newton_steps or not self.decoded_input):
             raise ValueError("envelope_input needs decoded_input and excludes newton_steps")
+        if self.sphere_input and not self.newton_steps:
+            raise ValueError("sphere_input needs newton_steps > 0")
 
 
 @dataclass
 class SceneSamples:
     """Labelled samples grouped by scene: grids (S, 32, 32, 32) and per scene z (n, dz),
     c (n, l), y (n,) (d_min in metres, or 1/0 validity), and the head's precomputed extra
-    input when it takes one: a ``newton_steps`` head's Newton iterates (n, nq), radians, an
+    input when it takes one: a ``newton_steps`` head's Newton iterates (n, nq), radians (a
+    ``sphere_input`` head's followed by their geometry, (n, nq + F)), an
     ``envelope_input`` head's clearances of D(z, c) (n,), metres."""
 
     grids: torch.Tensor
