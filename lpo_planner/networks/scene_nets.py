@@ -24,8 +24,8 @@ With ``sphere_input`` F > 0 (validity heads with ``newton_steps`` only; our addi
 also sees the scene as explicit geometry at that iterate: its joint poses and the clearance of
 each envelope sphere in the scene's SDF (``sphere_features``, F columns, standardised by the
 training set's mean and spread, kept as buffers). On the dual arm this lifts held-out accuracy
-from 76-79 % to about 91 % (README, Shipped models). It needs the scenario
-(``attach_envelope``) and, when not precomputed, the scene's SDF.
+from 76.4 / 78.9 % to 90.1 / 90.3 % (the shipped ``validity_geometry.pt``; README, Shipped
+models). It needs the scenario (``attach_envelope``) and, when not precomputed, the scene's SDF.
 
 With ``envelope_input`` (distance heads only; our addition) the head also takes the clearance
 of D(z, c)'s envelope spheres in the scene's SDF (the label's formula, evaluated at the decode
