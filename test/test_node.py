@@ -347,6 +347,19 @@ def test_missing_model_stops_the_node_with_a_message(fresh_node, tmp_path):
     assert "cannot start" in log and "no_models" in log, log
 
 
+def test_scenario_assignment_parameters_are_parsed_and_bad_entries_named():
+    from lpo_planner.ros.node import SERVICE_PLANNERS, VALIDITY_HEADS, scenario_assignments
+
+    assert scenario_assignments([""], "scenario_validity_heads", "head", VALIDITY_HEADS) == {}
+    assert scenario_assignments(["panda_dual=geometry", ""], "scenario_validity_heads", "head", VALIDITY_HEADS) == {
+        "panda_dual": "geometry"}
+    assert scenario_assignments(["panda_dual=cbirrt2"], "scenario_planners", "planner", SERVICE_PLANNERS) == {
+        "panda_dual": "cbirrt2"}
+    for bad in ("panda_dual", "panda_dual=exact", "panda_triple=geometry"):
+        with pytest.raises(ValueError, match=f"scenario_validity_heads entry '{bad}' is not 'scenario=head'"):
+            scenario_assignments([bad], "scenario_validity_heads", "head", VALIDITY_HEADS)
+
+
 def test_config_file_lists_every_parameter_with_its_default():
     from lpo_planner.ros.node import PARAMETERS
 

@@ -74,8 +74,7 @@ EXTRA_ROWS: tuple[PlannerRow, ...] = (
 def select_rows(names: Sequence[str] | None) -> tuple[PlannerRow, ...]:
     """The rows named by labels or planner names (a planner name selects all its rows, e.g.
     ``lcbirrt_lpo`` the four intervals), in table order, then the ``EXTRA_ROWS`` named; None or
-    empty: every default row. Raises
-    ValueError naming an unknown one."""
+    empty: every default row. Raises ValueError naming an unknown one."""
     if not names:
         return DEFAULT_ROWS
     known = {r.label for r in DEFAULT_ROWS + EXTRA_ROWS} | {r.planner for r in DEFAULT_ROWS}

@@ -47,6 +47,7 @@ from lpo_planner_msgs.msg import VoxelGrid
 from lpo_planner_msgs.srv import PlanPath
 
 from ..geometry import GridSpec
+from ..networks.bundle import VALIDITY_HEADS
 from ..planning.factory import DEFAULT_MODELS_ROOT
 from ..scenarios import SCENARIO_NAMES
 from ..service import SERVICE_PLANNERS, PlanningService, PlanOutcome, PlanRequest, ServiceConfig
@@ -103,6 +104,22 @@ PARAMETERS = {
 """Every parameter: (default, descriptor). ``config/lpo_planner.yaml`` sets the same names."""
 
 
+def scenario_assignments(items: list, parameter: str, what: str, known) -> dict[str, str]:
+    """A list parameter of 'scenario=value' entries -> {scenario: value}; empty entries (a ROS
+    string array cannot be declared empty) are skipped. Raises ValueError naming the parameter
+    and the entry that is not 'scenario=value' with a known scenario and value."""
+    out = {}
+    for item in items:
+        if not str(item):
+            continue
+        scenario, sep, value = str(item).partition("=")
+        if not sep or scenario not in SCENARIO_NAMES or value not in known:
+            raise ValueError(f"{parameter} entry {item!r} is not 'scenario={what}' with a known scenario "
+                             f"({', '.join(SCENARIO_NAMES)}) and {what} ({', '.join(known)})")
+        out[scenario] = value
+    return out
+
+
 class PlannerNode(Node):
     """The node; raises ValueError (a ``ModelError`` for model files) when it cannot start."""
 
@@ -115,21 +132,10 @@ class PlannerNode(Node):
             torch.set_num_threads(int(p["torch_threads"]))
         self.frame_id = str(p["frame_id"])
         self.max_map_cells = int(p["max_map_cells"])
-        self.scenario_planners = {}
-        for item in p["scenario_planners"]:
-            scenario, sep, planner = str(item).partition("=")
-            if not sep or scenario not in SCENARIO_NAMES or planner not in SERVICE_PLANNERS:
-                raise ValueError(f"scenario_planners entry {item!r} is not 'scenario=planner' with a known "
-                                 f"scenario ({', '.join(SCENARIO_NAMES)}) and planner ({', '.join(SERVICE_PLANNERS)})")
-            self.scenario_planners[scenario] = planner
-        validity_heads = {}
-        for item in p["scenario_validity_heads"]:
-            if not str(item):
-                continue  # the empty default (a ROS string array cannot be declared empty)
-            scenario, sep, head = str(item).partition("=")
-            if not sep:
-                raise ValueError(f"scenario_validity_heads entry {item!r} is not 'scenario=head'")
-            validity_heads[scenario] = head
+        self.scenario_planners = scenario_assignments(p["scenario_planners"], "scenario_planners", "planner",
+                                                      SERVICE_PLANNERS)
+        validity_heads = scenario_assignments(p["scenario_validity_heads"], "scenario_validity_heads", "head",
+                                              VALIDITY_HEADS)
         config = ServiceConfig(
             scenarios=tuple(p["scenarios"]), default_scenario=p["default_scenario"],
             models_dir=Path(p["models_dir"]) if p["models_dir"] else DEFAULT_MODELS_ROOT,

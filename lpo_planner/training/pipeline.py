@@ -97,21 +97,21 @@ def _samples(grids: np.ndarray, rows, newton_head=None, progress: bool = False, 
     envelope clearance of each D(z, c) in its scene's SDF (``grids`` are then SDFs on ``grid_spec``)."""
     f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
     z, c = [f(r[0]) for r in rows], [f(r[1]) for r in rows]
-    field = lambda g: SignedDistanceField(np.asarray(g, dtype=np.float64), grid_spec)
+    sdf_of = lambda g: SignedDistanceField(np.asarray(g, dtype=np.float64), grid_spec)
     extra = None
     if newton_head is not None and newton_head.sphere_input:
         if sdf_grids is None or grid_spec is None:
             raise ValueError("a sphere_input head's samples need the scenes' SDFs and grid")
         bar = tqdm(zip(z, c, sdf_grids), total=len(z), desc=f"{newton_head.newton_steps} Newton steps + geometry",
                    unit="scene", disable=not progress)
-        extra = [newton_head.sphere_extra(zi, ci, field(g)) for zi, ci, g in bar]
+        extra = [newton_head.sphere_extra(zi, ci, sdf_of(g)) for zi, ci, g in bar]
     elif newton_head is not None:
         bar = tqdm(zip(z, c), total=len(z), desc=f"{newton_head.newton_steps} Newton steps", unit="scene",
                    disable=not progress)
         extra = [newton_head.newton_input(zi, ci) for zi, ci in bar]
     elif envelope_head is not None:
         with torch.no_grad():
-            extra = [envelope_head.envelope_clearance(zi, ci, field(g)) for zi, ci, g in zip(z, c, grids)]
+            extra = [envelope_head.envelope_clearance(zi, ci, sdf_of(g)) for zi, ci, g in zip(z, c, grids)]
     return SceneSamples(f(grids), z, c, [f(r[2]) for r in rows], extra)
 
 
