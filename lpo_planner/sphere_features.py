@@ -66,11 +66,10 @@ class SphereFeatures:
             poses, centres = zip(*(self._one(qi) for qi in q))
             return np.stack(poses), np.stack(centres)
         rot, pos = self._kinematics.joints(q)  # (J, n, 3, 3), (J, n, 3)
-        poses = np.concatenate([pos[1:], rot[1:].reshape(self.n_joints, n, 9)], 2)
         centres = np.empty((n, len(self.radii_m), 3))
         for j, spheres in self._by_joint:  # one product per joint that carries spheres
             centres[:, spheres] = self.local_m[spheres] @ rot[j].transpose(0, 2, 1) + pos[j][:, None]
-        return poses.transpose(1, 0, 2).reshape(n, -1), centres
+        return _stacked_poses(rot, pos), centres
 
     def _one(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One configuration (nq,): Pinocchio's forward pass -> poses (12 (J - 1),), centres (S, 3)."""
@@ -100,9 +99,17 @@ def sphere_features_rows(scenario: Scenario, q: np.ndarray, c: np.ndarray, sdf: 
     with torch.no_grad():
         centres, radii = scenario.envelope_torch(torch.as_tensor(q), np.asarray(c, dtype=np.float64).reshape(len(q), -1))
     rot, pos = BatchKinematics(scenario.robot.model, []).joints(q)
-    poses = np.concatenate([pos[1:], rot[1:].reshape(len(rot) - 1, len(q), 9)], 2).transpose(1, 0, 2).reshape(len(q), -1)
+    poses = _stacked_poses(rot, pos)
     clearance = sdf.interpolate(centres.numpy().reshape(-1, 3)).reshape(radii.shape) - radii.numpy()
     return _assemble(poses, clearance)
+
+
+def _stacked_poses(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """``BatchKinematics.joints``' rotations (J, n, 3, 3) and translations (J, n, 3) -> the pose
+    columns (n, 12 (J - 1)), the universe left out."""
+    n = rot.shape[1]
+    poses = np.concatenate([pos[1:], rot[1:].reshape(len(rot) - 1, n, 9)], 2)
+    return poses.transpose(1, 0, 2).reshape(n, -1)
 
 
 def _assemble(poses: np.ndarray, clearance: np.ndarray) -> np.ndarray:

@@ -96,9 +96,11 @@ def load_network(folder: Path, kind: str, scenario: Scenario, file: str | None =
                          f"{latent_dim!r} in its configuration")
     if "hidden" in config:
         config["hidden"] = tuple(config["hidden"])
-    if config.get("sphere_input") and config["sphere_input"] != sphere_feature_size(scenario):
-        raise ModelError(f"{path}: takes {config['sphere_input']} geometry inputs, but scenario {scenario.name} "
-                         f"has {sphere_feature_size(scenario)} (12 per joint and one per envelope sphere)")
+    if config.get("sphere_input"):
+        size = sphere_feature_size(scenario)
+        if config["sphere_input"] != size:
+            raise ModelError(f"{path}: takes {config['sphere_input']} geometry inputs, but scenario {scenario.name} "
+                             f"has {size} (12 per joint and one per envelope sphere)")
     net = build_network(kind, scenario, **config)
     try:
         net.load_state_dict(blob["state_dict"])
