@@ -442,17 +442,83 @@ def newton_iterates(constraint: Constraint, q0: np.ndarray, c: np.ndarray | None
         go = (norm > 1e-4) & np.isfinite(norm)
         if not go.any():
             break
-        active, h, jac = active[go], h[go], jac[go]
-        jjt = jac @ jac.transpose(0, 2, 1) + eye
-        try:
-            y = np.linalg.solve(jjt, h[:, :, None])[:, :, 0]
-        except np.linalg.LinAlgError:  # a singular row: least squares for each, as project does
-            y = np.array([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(jjt, h)])
-        dq = np.einsum("nmq,nm->nq", jac, y)
-        biggest = np.abs(dq).max(1)
-        dq *= np.minimum(1.0, np.pi / biggest)[:, None]  # project's max_step_rad
-        q[active] = (q[active] - dq).clip(lower, upper)
+        active = active[go]
+        q[active] = _stacked_step(q[active], h[go], jac[go], eye, lower, upper)
     return q.reshape(shape)
+
+
+def _stacked_step(q: np.ndarray, h: np.ndarray, jac: np.ndarray, eye: np.ndarray, lower: np.ndarray,
+                  upper: np.ndarray) -> np.ndarray:
+    """``_newton_step`` (step 1, max_step_rad pi) on stacks: q (n, nq), h (n, m), J (n, m, nq)."""
+    jjt = jac @ jac.transpose(0, 2, 1) + eye
+    try:
+        y = np.linalg.solve(jjt, h[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:  # a singular row: least squares for each, as project does
+        y = np.array([np.linalg.lstsq(a, b, rcond=None)[0] for a, b in zip(jjt, h)])
+    dq = np.einsum("nmq,nm->nq", jac, y)
+    biggest = np.abs(dq).max(1)
+    dq *= np.minimum(1.0, np.pi / biggest)[:, None]  # project's max_step_rad
+    return (q - dq).clip(lower, upper)
+
+
+@dataclass(frozen=True)
+class RowsProjection:
+    """Outcome of ``project_rows``, one entry per row.
+
+    Attributes:
+        q: the last iterates, shape (n, nq), radians, within the joint limits.
+        converged: (n,) bool, ||h(q)|| <= tolerance.
+        iterations: (n,) Newton steps taken.
+    """
+
+    q: np.ndarray
+    converged: np.ndarray
+    iterations: np.ndarray
+
+
+SERIAL_PROJECTION_ROWS = 32
+"""``project_rows`` steps its rows together while at least this many still iterate, then ends
+the rest one by one with ``project``: a stacked dual-arm evaluation costs ~0.5 ms plus ~6 us a
+row, one row's own ~25-45 us (measured here); of 16, 32 and 64, 32 was about the fastest on both
+dual arms (``benchmarks/data_generation/projection_speed.py``)."""
+
+
+def project_rows(
+    constraint: Constraint,
+    q0: np.ndarray,
+    c: np.ndarray,
+    tolerance: float = 1e-4,
+    max_iterations: int = 100,
+    serial_below: int = SERIAL_PROJECTION_ROWS,
+) -> RowsProjection:
+    """``project`` (paper eq. 1, default step, damping and step cap) of every row of q0 (n, nq),
+    radians, with condition c[i] (n, l), all rows stepping together
+    (``Constraint.values_and_jacobians``) while ``serial_below`` or more still iterate. Gives
+    ``project``'s results to rounding (tested); for the many projections of data generation."""
+    robot = constraint.robot
+    q = np.asarray(q0, dtype=float).reshape(-1, robot.nq).clip(robot.lower_rad, robot.upper_rad)
+    n, lower, upper = len(q), robot.lower_rad, robot.upper_rad
+    c = np.asarray(c, dtype=float).reshape(n, constraint.condition_dim)
+    converged = np.zeros(n, dtype=bool)
+    iterations = np.full(n, max_iterations)
+    eye = _damping_eye(constraint.dim, 1e-10)
+    active = np.arange(n)
+    for it in range(max_iterations + 1):
+        if len(active) < serial_below:  # the rest row by row, each for the steps it has left
+            for i in active:
+                res = project(constraint, q[i], c[i], tolerance, max_iterations - it, validate=False)
+                q[i], converged[i], iterations[i] = res.q, res.converged, it + res.iterations
+            break
+        h, jac = constraint.values_and_jacobians(q[active], c[active])
+        norm = np.sqrt(np.sum(h * h, 1))
+        done = norm <= tolerance
+        converged[active[done]], iterations[active[done]] = True, it
+        go = ~done & np.isfinite(norm)
+        if it == max_iterations or not go.any():
+            break
+        active = active[go]
+        q[active] = _stacked_step(q[active], h[go], jac[go], eye, lower, upper)
+    return RowsProjection(q, converged, iterations)
 
 
 class PointPositionConstraint(Constraint):

@@ -26,6 +26,7 @@ from .constraints import PointPositionConstraint, StackedConstraint, ClosedChain
 from .geodesic import motion_valid
 from .geometry import Box
 from .grid import voxelize_boxes
+from .robot import RobotModel
 from .scenarios import SCENARIO_NAMES, Scenario
 from .sdf import SignedDistanceField
 
@@ -104,13 +105,24 @@ def _clutter_region(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return np.array([0.2, -0.6, 0.1]), np.array([0.8, 0.6, 1.0])
 
 
+_LEVEL_CHAINS: dict[int, tuple[RobotModel, ClosedChainLevelConstraint]] = {}
+"""One level closed chain per dual-arm robot (keyed by id, the robot kept alive beside it):
+building one per endpoint attempt was an eighth of ``make_problem``'s time."""
+
+
+def _level_chain(robot: RobotModel) -> ClosedChainLevelConstraint:
+    if id(robot) not in _LEVEL_CHAINS:
+        _LEVEL_CHAINS[id(robot)] = (robot, ClosedChainLevelConstraint(robot))
+    return _LEVEL_CHAINS[id(robot)][1]
+
+
 def _held_point_constraint(scenario: Scenario, c: np.ndarray, target: np.ndarray) -> StackedConstraint:
     """The scenario's constraint (level tray for both dual-arm scenarios) plus the held point
     (hand TCP, or tray centre) at ``target``."""
     robot = scenario.robot
     if scenario.dual_arm:
         point = PointPositionConstraint(robot, robot.ee_frames[0], target, tray_placement(c).translation)
-        return StackedConstraint([ClosedChainLevelConstraint(robot), point])
+        return StackedConstraint([_level_chain(robot), point])
     return StackedConstraint([scenario.constraint, PointPositionConstraint(robot, robot.ee_frames[0], target)])
 
 

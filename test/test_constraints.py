@@ -212,3 +212,29 @@ def test_newton_iterates_equal_projects_first_steps(constraints, name, stacked_f
         rows = np.array([project(con, qi, ci, max_iterations=k, validate=False).q for qi, ci in zip(q, c)])
         np.testing.assert_allclose(batch, rows, atol=1e-8)
     np.testing.assert_allclose(newton_iterates(con, q[:1], c[0], 2), q[:1], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["orientation", "closed_chain", "closed_chain_level"])
+@pytest.mark.parametrize("serial_below", [1, 8, 10**6])
+def test_project_rows_equal_project_row_by_row(constraints, name, serial_below):
+    """Stacked projections (all rows, rows until few are left, or none) give project's
+    convergence, step counts and configurations, also for a row that starts on the manifold,
+    one outside the limits and one that cannot converge in the steps allowed."""
+    from lpo_planner.constraints import project_rows
+
+    con = constraints[name]
+    rng = np.random.default_rng(5)
+    q = con.robot.random_configurations(rng, 48)
+    c = np.array([random_condition(con, rng) for _ in q]).reshape(len(q), -1)
+    first = next(i for i, (qi, ci) in enumerate(zip(q, c)) if project(con, qi, ci, max_iterations=500).converged)
+    q[0], c[0] = project(con, q[first], c[first], max_iterations=500).q, c[first]
+    q[1] = con.robot.upper_rad + 0.3
+    for max_iterations in (3, 60):
+        got = project_rows(con, q, c, tolerance=1e-4, max_iterations=max_iterations, serial_below=serial_below)
+        rows = [project(con, qi, ci, tolerance=1e-4, max_iterations=max_iterations, validate=False) for qi, ci in zip(q, c)]
+        np.testing.assert_array_equal(got.converged, [r.converged for r in rows])
+        np.testing.assert_array_equal(got.iterations, [r.iterations for r in rows])
+        np.testing.assert_allclose(got.q, [r.q for r in rows], atol=1e-7)
+        assert got.converged[0] and got.iterations[0] == 0
+        assert np.all((got.q >= con.robot.lower_rad) & (got.q <= con.robot.upper_rad))
+        assert 0 < got.converged.sum() < len(q) if max_iterations == 3 else got.converged.sum() > len(q) // 2

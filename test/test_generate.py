@@ -186,3 +186,24 @@ def test_files_from_other_settings_are_refused(runs):
     with pytest.raises(ValueError, match="exists but its labels_per_class is 10"):
         _small(name, folder.parent, labels_per_class=11)
     assert _snapshot(folder) == before and (folder / "metadata.json").read_bytes() == meta
+
+
+@pytest.mark.parametrize("name", ["panda_orientation", "panda_dual_orientation"])
+def test_label_look_ahead_gives_the_labels_of_one_batch_at_a_time(name, monkeypatch):
+    """Projecting several label batches in one stacked call and dropping what is left over gives
+    the labels, counts and order of projecting one batch at a time."""
+    from lpo_planner.scene import make_problem
+
+    scenario = load_scenario(name)
+    sdf = make_problem(scenario, gen.train_scene_seed(0)).scene.sdf
+    got = {}
+    for ahead in (1, 3):
+        monkeypatch.setattr(gen, "LABEL_BATCHES_AHEAD", ahead)
+        got[ahead] = gen.sample_distance_labels(scenario, sdf, np.random.default_rng(3), per_class=30)
+    one, many = got.values()
+    assert (one.n_colliding, one.n_free) == (many.n_colliding, many.n_free) == (30, 30)
+    assert (one.attempts, one.converged, one.self_colliding) == (many.attempts, many.converged, many.self_colliding)
+    assert one.attempts > gen.LABEL_BATCH * 3  # more than one look-ahead call
+    np.testing.assert_allclose(many.q, one.q, atol=1e-6)
+    np.testing.assert_allclose(many.d, one.d, atol=1e-6)
+    np.testing.assert_array_equal(many.c, one.c)

@@ -15,7 +15,8 @@ What is written and in which format: see ``lpo_planner.data`` (package docstring
   ranges never meet, and different ``--seed`` values never share a scene seed.
 * Distance-label inputs (the paper's labels, REFERENCE section 3): per scene, batches of
   uniform random q (with a random c per sample in the dual-arm scenarios) are projected as
-  above; for the converged ones d_min = min over the envelope spheres (robot + held object) of
+  above (several batches drawn ahead and projected in one stacked call,
+  ``constraints.project_rows``, then used batch by batch); for the converged ones d_min = min over the envelope spheres (robot + held object) of
   (SDF at the centre - radius) is computed in one batch (``Scenario.envelope_torch`` in float64,
   ``SignedDistanceField.envelope_min_distance`` on the float64 SDF of ``scene.build_scene``);
   a sample is kept while its class (colliding d < 0, free d >= 0) still needs samples and it
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import math
 import multiprocessing
 import os
 import platform
@@ -45,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from ..collision import CollisionChecker
-from ..constraints import project
+from ..constraints import project, project_rows
 from ..geometry import Box
 from ..problems import BENCHMARK_SEED_BASE, REPLACEMENT_OFFSET
 from ..scenarios import SCENARIO_NAMES, Scenario, load_scenario
@@ -78,6 +80,9 @@ MAX_LABEL_ATTEMPTS_PER_LABEL = 100
 5x what the hardest scenario needs on average (1 colliding label per 20 projections)."""
 LABEL_BATCH = 32
 """Projections per label batch (their d_min is computed in one torch call)."""
+LABEL_BATCHES_AHEAD = 8
+"""Label batches projected in one stacked call at most (256 rows: 2.5-2.8x faster than one by
+one on the dual arms here, ``benchmarks/data_generation/projection_speed.py``)."""
 TRAIN_SEED_STRIDE = 1_000_000
 """Scene seeds of ``--seed k`` lie in [k * 1e6, (k + 1) * 1e6)."""
 TEST_SEED_OFFSET = BENCHMARK_SEED_BASE
@@ -279,6 +284,25 @@ def _project(scenario: Scenario, q0: np.ndarray, c: np.ndarray) -> np.ndarray | 
     return None
 
 
+def _project_many(scenario: Scenario, q0: np.ndarray, c: np.ndarray) -> list[np.ndarray | None]:
+    """``_project`` of every row of q0 (n, nq) with c (n, l), stacked (``project_rows``)."""
+    res = project_rows(scenario.constraint, q0, c, tolerance=TOLERANCE, max_iterations=max_iterations(scenario.name))
+    robot = scenario.robot
+    return [q if ok and robot.within_limits(q) else None for q, ok in zip(res.q, res.converged)]
+
+
+def _batches_needed(kept: dict[bool, list], per_class: int, batches_done: int) -> int:
+    """Label batches to draw ahead: what the class furthest from ``per_class`` needs at the rate
+    so far (1 to ``LABEL_BATCHES_AHEAD``), so that little projected work is left over."""
+    need = 1
+    for rows in kept.values():
+        short = per_class - len(rows)
+        if short > 0:
+            rate = len(rows) / max(batches_done, 1)
+            need = max(need, LABEL_BATCHES_AHEAD if rate == 0 else math.ceil(short / rate))
+    return min(need, LABEL_BATCHES_AHEAD)
+
+
 def sample_manifold_chunk(
     scenario: Scenario, seed: int, chunk: int, n_samples: int, per_condition: int = SAMPLES_PER_CONDITION
 ) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -364,29 +388,45 @@ def sample_distance_labels(
     robot_only = CollisionChecker(robot) if cached is None else None
     kept: dict[bool, list[tuple[np.ndarray, np.ndarray, float]]] = {True: [], False: []}
     attempts = converged = self_colliding = 0
+    batches_ahead = LABEL_BATCHES_AHEAD
     while attempts < max_attempts and min(len(kept[True]), len(kept[False])) < per_class:
-        n = min(batch, max_attempts - attempts)
-        cs = _random_conditions(scenario, rng, n)
-        q0s = robot.random_configurations(rng, n)
-        attempts += n
-        found = [(q, c) for q, c in ((_project(scenario, q0, c), c) for q0, c in zip(q0s, cs)) if q is not None]
-        if not found:
-            continue
-        converged += len(found)
-        qs = np.array([q for q, _ in found])
-        ds = envelope_min_distance(scenario, sdf, qs, np.array([c for _, c in found]).reshape(len(found), l))
-        for (q, c), d in zip(found, ds):
-            colliding = bool(d < 0.0)
-            if len(kept[colliding]) >= per_class:
+        # Draw the next batches in the order of a one-batch-at-a-time loop and project them in
+        # one stacked call; they are consumed batch by batch below, so the labels are the same
+        # (to rounding) as projecting each batch alone; what is left over when the scene is full
+        # is dropped.
+        drawn: list[tuple[np.ndarray, np.ndarray]] = []
+        ahead = attempts
+        while len(drawn) < batches_ahead and ahead < max_attempts:
+            n = min(batch, max_attempts - ahead)
+            drawn.append((_random_conditions(scenario, rng, n), robot.random_configurations(rng, n)))
+            ahead += n
+        projected = _project_many(scenario, np.concatenate([q0 for _, q0 in drawn]), np.concatenate([c for c, _ in drawn]))
+        start = 0
+        for cs, q0s in drawn:
+            if min(len(kept[True]), len(kept[False])) >= per_class:
+                break
+            n = len(q0s)
+            found = [(q, c) for q, c in zip(projected[start:start + n], cs) if q is not None]
+            start += n
+            attempts += n
+            if not found:
                 continue
-            if cached is not None:
-                valid = cached.is_valid(q)
-            else:
-                valid = robot_only.is_valid(q) and self_collision_checker(scenario, c).is_valid(q)
-            if not valid:
-                self_colliding += 1
-                continue
-            kept[colliding].append((q, c, float(d)))
+            converged += len(found)
+            qs = np.array([q for q, _ in found])
+            ds = envelope_min_distance(scenario, sdf, qs, np.array([c for _, c in found]).reshape(len(found), l))
+            for (q, c), d in zip(found, ds):
+                colliding = bool(d < 0.0)
+                if len(kept[colliding]) >= per_class:
+                    continue
+                if cached is not None:
+                    valid = cached.is_valid(q)
+                else:
+                    valid = robot_only.is_valid(q) and self_collision_checker(scenario, c).is_valid(q)
+                if not valid:
+                    self_colliding += 1
+                    continue
+                kept[colliding].append((q, c, float(d)))
+        batches_ahead = _batches_needed(kept, per_class, attempts // batch)
     rows = kept[True] + kept[False]
     return DistanceLabels(
         q=np.array([r[0] for r in rows], dtype=np.float64).reshape(len(rows), robot.nq),
