@@ -5,22 +5,29 @@ scene's distance labels with and without the look-ahead (``data.generate``).
 
 Prints the machine, then per scenario: the time of 512 projections from uniform random starts
 (the data generation's tolerance and step cap) row by row and stacked in groups of 128, 256 and
-512 rows, ending with ``serial_below`` 16, 32 and 64; then the labels of two scenes (seeds 3
-and 11) with the projections row by row (the code before the look-ahead) and as shipped.
+512 rows, ending with ``serial_below`` 16, 32 and 64; then the distance labels of two scenes
+(seeds 3 and 11) with the projections row by row (the code before the look-ahead) and as
+shipped; then those scenes' validity labels (``training.validity_labels``, the shipped CVAE) one
+condition at a time (``CONDITIONS_AHEAD = 1``: the code before) and as shipped.
 """
 
 from __future__ import annotations
 
 import platform
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from lpo_planner.constraints import project, project_rows
 from lpo_planner.data import generate as gen
+from lpo_planner.networks.bundle import load_network
 from lpo_planner.scenarios import load_scenario
 from lpo_planner.scene import make_problem
+from lpo_planner.training import validity_labels as vl
+
+MODELS = Path(__file__).resolve().parents[2] / "models"
 
 
 def _row_by_row(scenario, q0, c):
@@ -62,8 +69,24 @@ def main() -> None:
                 finally:
                     gen._project_many = original
             a, b = times.values()
-            print(f"  scene seed {seed}: labels ({labels.attempts} projections) row by row {a:.2f} s, "
+            print(f"  scene seed {seed}: distance labels ({labels.attempts} projections) row by row {a:.2f} s, "
                   f"look-ahead {b:.2f} s ({a / b:.2f}x)")
+        cvae = load_network(MODELS / name, "cvae", scenario).eval()
+        for seed in (3, 11):
+            boxes = make_problem(scenario, seed).scene.boxes
+            times = {}
+            for ahead in (1, vl.CONDITIONS_AHEAD):
+                original = vl.CONDITIONS_AHEAD
+                vl.CONDITIONS_AHEAD = ahead
+                try:
+                    t = time.perf_counter()
+                    vl.scene_validity_labels(scenario, cvae, boxes, np.random.default_rng([seed, 7331]))
+                    times[ahead] = time.perf_counter() - t
+                finally:
+                    vl.CONDITIONS_AHEAD = original
+            a, b = times.values()
+            print(f"  scene seed {seed}: validity labels one condition at a time {a:.2f} s, "
+                  f"{vl.CONDITIONS_AHEAD} ahead {b:.2f} s ({a / b:.2f}x)")
 
 
 if __name__ == "__main__":

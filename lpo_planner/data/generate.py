@@ -291,16 +291,17 @@ def _project_many(scenario: Scenario, q0: np.ndarray, c: np.ndarray) -> list[np.
     return [q if ok and robot.within_limits(q) else None for q, ok in zip(res.q, res.converged)]
 
 
-def _batches_needed(kept: dict[bool, list], per_class: int, batches_done: int) -> int:
-    """Label batches to draw ahead: what the class furthest from ``per_class`` needs at the rate
-    so far (1 to ``LABEL_BATCHES_AHEAD``), so that little projected work is left over."""
+def units_ahead(counts, per_class: int, units_done: int, most: int) -> int:
+    """How many units of work (label batches, conditions) to draw ahead: what the class furthest
+    from ``per_class`` still needs at its rate so far (``counts`` kept per class in
+    ``units_done`` units), from 1 to ``most``, so that little projected work is left over."""
     need = 1
-    for rows in kept.values():
-        short = per_class - len(rows)
+    for kept in counts:
+        short = per_class - kept
         if short > 0:
-            rate = len(rows) / max(batches_done, 1)
-            need = max(need, LABEL_BATCHES_AHEAD if rate == 0 else math.ceil(short / rate))
-    return min(need, LABEL_BATCHES_AHEAD)
+            rate = kept / max(units_done, 1)
+            need = max(need, most if rate == 0 else math.ceil(short / rate))
+    return min(need, most)
 
 
 def sample_manifold_chunk(
@@ -426,7 +427,7 @@ def sample_distance_labels(
                     self_colliding += 1
                     continue
                 kept[colliding].append((q, c, float(d)))
-        batches_ahead = _batches_needed(kept, per_class, attempts // batch)
+        batches_ahead = units_ahead([len(r) for r in kept.values()], per_class, attempts // batch, LABEL_BATCHES_AHEAD)
     rows = kept[True] + kept[False]
     return DistanceLabels(
         q=np.array([r[0] for r in rows], dtype=np.float64).reshape(len(rows), robot.nq),

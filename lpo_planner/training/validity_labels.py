@@ -1,7 +1,8 @@
 """Validity labels for the validity network (REFERENCE section 3; needs a trained CVAE).
 
 Per scene: decode prior samples z ~ N(0, I) with conditions drawn ``per_condition`` at a time
-(the reference: 10 samples per condition), project (paper eq. 1), check exactly (limits + Coal,
+(the reference: 10 samples per condition), project (paper eq. 1; up to ``CONDITIONS_AHEAD``
+conditions' samples stacked in one call), check exactly (limits + Coal,
 scene obstacles included), keep ``per_class`` valid and ``per_class`` invalid (z, c, label).
 Invalid = projection failed, out of joint limits, or in collision.
 """
@@ -15,10 +16,15 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..constraints import project
+from ..constraints import project_rows
+from ..data.generate import units_ahead
 from ..geometry import Box
 from ..networks.cvae import CVAE
 from ..scenarios import Scenario, load_scenario
+
+
+CONDITIONS_AHEAD = 16
+"""Conditions (of ``per_condition`` samples each) decoded and projected in one call at most."""
 
 
 @dataclass
@@ -38,20 +44,32 @@ def scene_validity_labels(scenario: Scenario, cvae: CVAE, boxes, rng: np.random.
         max_samples = max(4000, 20 * per_class)
     kept = {True: [], False: []}
     drawn = 0
+    ahead = CONDITIONS_AHEAD
     while min(len(kept[True]), len(kept[False])) < per_class and drawn < max_samples:
-        c = (rng.uniform(scenario.constraint.condition_lower, scenario.constraint.condition_upper)
-             if scenario.condition_dim else scenario.constraint.default_condition)
-        checker = scenario.collision_checker(c, boxes)
-        z = rng.standard_normal((per_condition, cvae.latent_dim))
+        # the next conditions and their z, drawn in the order of one condition at a time, are
+        # decoded and projected together (``project_rows``), then used one condition at a time:
+        # the same labels as one by one (to rounding); what is left when the scene is full is dropped
+        draws = []
+        while len(draws) < ahead and drawn + len(draws) * per_condition < max_samples:
+            c = (rng.uniform(scenario.constraint.condition_lower, scenario.constraint.condition_upper)
+                 if scenario.condition_dim else scenario.constraint.default_condition)
+            draws.append((c, rng.standard_normal((per_condition, cvae.latent_dim))))
+        c_rows = np.repeat(np.array([c for c, _ in draws]).reshape(len(draws), scenario.condition_dim), per_condition, 0)
         with torch.no_grad():
-            q_hat = cvae.decode(torch.as_tensor(z, dtype=torch.float32),
-                                torch.as_tensor(np.tile(c, (per_condition, 1)), dtype=torch.float32)).double().numpy()
-        drawn += per_condition
-        for zi, qi in zip(z, q_hat):
-            res = project(scenario.constraint, qi, c, validate=False)
-            ok = bool(res.converged and checker.is_valid(res.q))
-            if len(kept[ok]) < per_class:
-                kept[ok].append((zi, c))
+            q_hat = cvae.decode(torch.as_tensor(np.concatenate([z for _, z in draws]), dtype=torch.float32),
+                                torch.as_tensor(c_rows, dtype=torch.float32)).double().numpy()
+        projected = project_rows(scenario.constraint, q_hat, c_rows)
+        for k, (c, z) in enumerate(draws):
+            if min(len(kept[True]), len(kept[False])) >= per_class:
+                break
+            drawn += per_condition
+            checker = scenario.collision_checker(c, boxes)
+            for j, zi in enumerate(z):
+                row = k * per_condition + j
+                ok = bool(projected.converged[row] and checker.is_valid(projected.q[row]))
+                if len(kept[ok]) < per_class:
+                    kept[ok].append((zi, c))
+        ahead = units_ahead([len(r) for r in kept.values()], per_class, drawn // per_condition, CONDITIONS_AHEAD)
     rows = [(z, c, True) for z, c in kept[True]] + [(z, c, False) for z, c in kept[False]]
     return ValidityLabels(
         np.array([r[0] for r in rows]).reshape(len(rows), cvae.latent_dim),
