@@ -16,6 +16,7 @@ from __future__ import annotations
 import platform
 import time
 from pathlib import Path
+from unittest.mock import patch
 
 import numpy as np
 import torch
@@ -60,14 +61,10 @@ def main() -> None:
             sdf = make_problem(scenario, seed).scene.sdf
             times = {}
             for label, many in (("row by row", _row_by_row), ("look-ahead", gen._project_many)):
-                original = gen._project_many
-                gen._project_many = many
-                try:
+                with patch.object(gen, "_project_many", many):
                     t = time.perf_counter()
                     labels = gen.sample_distance_labels(scenario, sdf, np.random.default_rng([1, seed, 1001]))
                     times[label] = time.perf_counter() - t
-                finally:
-                    gen._project_many = original
             a, b = times.values()
             print(f"  scene seed {seed}: distance labels ({labels.attempts} projections) row by row {a:.2f} s, "
                   f"look-ahead {b:.2f} s ({a / b:.2f}x)")
@@ -76,14 +73,10 @@ def main() -> None:
             boxes = make_problem(scenario, seed).scene.boxes
             times = {}
             for ahead in (1, vl.CONDITIONS_AHEAD):
-                original = vl.CONDITIONS_AHEAD
-                vl.CONDITIONS_AHEAD = ahead
-                try:
+                with patch.object(vl, "CONDITIONS_AHEAD", ahead):
                     t = time.perf_counter()
                     vl.scene_validity_labels(scenario, cvae, boxes, np.random.default_rng([seed, 7331]))
                     times[ahead] = time.perf_counter() - t
-                finally:
-                    vl.CONDITIONS_AHEAD = original
             a, b = times.values()
             print(f"  scene seed {seed}: validity labels one condition at a time {a:.2f} s, "
                   f"{vl.CONDITIONS_AHEAD} ahead {b:.2f} s ({a / b:.2f}x)")
