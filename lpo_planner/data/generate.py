@@ -16,9 +16,10 @@ What is written and in which format: see ``lpo_planner.data`` (package docstring
 * Distance-label inputs (the paper's labels, REFERENCE section 3): per scene, batches of
   uniform random q (with a random c per sample in the dual-arm scenarios) are projected as
   above (several batches drawn ahead and projected in one stacked call,
-  ``constraints.project_rows``, then used batch by batch); for the converged ones d_min = min over the envelope spheres (robot + held object) of
-  (SDF at the centre - radius) is computed in one batch (``Scenario.envelope_torch`` in float64,
-  ``SignedDistanceField.envelope_min_distance`` on the float64 SDF of ``scene.build_scene``);
+  ``constraints.project_rows``, then used batch by batch); for the converged ones d_min = min
+  over the envelope spheres (robot + held object) of (SDF at the centre - radius) is computed
+  in one batch (``Scenario.envelope_torch`` in float64, ``SignedDistanceField.envelope_min_distance``
+  on the float64 SDF of ``scene.build_scene``);
   a sample is kept while its class (colliding d < 0, free d >= 0) still needs samples and it
   is free of self collision. After ``labels_per_class * MAX_LABEL_ATTEMPTS_PER_LABEL``
   projections a scene keeps what it has (counted in the file and the metadata).
@@ -81,8 +82,8 @@ MAX_LABEL_ATTEMPTS_PER_LABEL = 100
 LABEL_BATCH = 32
 """Projections per label batch (their d_min is computed in one torch call)."""
 LABEL_BATCHES_AHEAD = 8
-"""Label batches projected in one stacked call at most (256 rows: 2.5-2.8x faster than one by
-one on the dual arms here, ``benchmarks/data_generation/projection_speed.py``)."""
+"""Label batches projected in one stacked call at most (256 rows: 1.6x (``panda_dual``) and 2.6x
+(``panda_dual_orientation``) faster than one by one here, ``benchmarks/data_generation/``)."""
 TRAIN_SEED_STRIDE = 1_000_000
 """Scene seeds of ``--seed k`` lie in [k * 1e6, (k + 1) * 1e6)."""
 TEST_SEED_OFFSET = BENCHMARK_SEED_BASE
