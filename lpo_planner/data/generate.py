@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
-import math
 import multiprocessing
 import os
 import platform
@@ -50,6 +49,7 @@ import numpy as np
 from ..collision import CollisionChecker
 from ..constraints import project, project_rows
 from ..geometry import Box
+from ..look_ahead import units_ahead
 from ..problems import BENCHMARK_SEED_BASE, REPLACEMENT_OFFSET
 from ..scenarios import SCENARIO_NAMES, Scenario, load_scenario
 from ..sdf import SignedDistanceField
@@ -290,19 +290,6 @@ def _project_many(scenario: Scenario, q0: np.ndarray, c: np.ndarray) -> list[np.
     res = project_rows(scenario.constraint, q0, c, tolerance=TOLERANCE, max_iterations=max_iterations(scenario.name))
     robot = scenario.robot
     return [q if ok and robot.within_limits(q) else None for q, ok in zip(res.q, res.converged)]
-
-
-def units_ahead(counts, per_class: int, units_done: int, most: int) -> int:
-    """How many units of work (label batches, conditions) to draw ahead: what the class furthest
-    from ``per_class`` still needs at its rate so far (``counts`` kept per class in
-    ``units_done`` units), from 1 to ``most``, so that little projected work is left over."""
-    need = 1
-    for kept in counts:
-        short = per_class - kept
-        if short > 0:
-            rate = kept / max(units_done, 1)
-            need = max(need, most if rate == 0 else math.ceil(short / rate))
-    return min(need, most)
 
 
 def sample_manifold_chunk(

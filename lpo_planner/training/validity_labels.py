@@ -17,8 +17,8 @@ import torch
 from tqdm import tqdm
 
 from ..constraints import project_rows
-from ..data.generate import units_ahead
 from ..geometry import Box
+from ..look_ahead import units_ahead
 from ..networks.cvae import CVAE
 from ..scenarios import Scenario, load_scenario
 
