@@ -2,7 +2,9 @@
 
 Each set is a small compressed ``.npz`` in ``lpo_planner/problem_sets/`` holding, per problem,
 its seed, condition, start, goal and random boxes; the occupancy grid and SDF are rebuilt from
-the boxes on load (deterministic), which keeps the files small. Problem ``k`` of a scenario
+the boxes on load (deterministic), which keeps the files small. The stored arrays define a
+problem: regeneration from the seed matches them within ``REGENERATION_ATOL_RAD`` only for the
+scenarios of ``PORTABLE_REGENERATION`` on CPUs other than the committing one. Problem ``k`` of a scenario
 comes from seed ``BENCHMARK_SEED_BASE + k``; training scenes never use seeds at or above
 ``BENCHMARK_SEED_BASE`` (``lpo_planner.data.generate``).
 
@@ -24,6 +26,13 @@ from .scene import Problem, build_scene, make_problem
 BENCHMARK_SEED_BASE = 500_000
 """Seed of benchmark problem 0; training scenes use seeds below it."""
 PROBLEM_SET_SIZE = 100
+REGENERATION_ATOL_RAD = 1e-6
+"""How closely a regenerated start or goal must match the stored one where regeneration is
+portable (``PORTABLE_REGENERATION``): other CPUs differ from the committing one in the last bits."""
+PORTABLE_REGENERATION = frozenset({"panda_orientation"})
+"""Scenarios whose problems regenerate from their seeds within ``REGENERATION_ATOL_RAD`` on any
+x86-64 CPU. The dual-arm endpoint sampler amplifies last-bit differences into other endpoints
+(``scene`` module docstring), so those sets are defined by their stored arrays alone."""
 REPLACEMENT_OFFSET = 100_000
 """A problem whose seed fails is redrawn from seed + this offset (recorded in ``replaced``)."""
 PROBLEM_SET_DIR = Path(__file__).resolve().parent / "problem_sets"

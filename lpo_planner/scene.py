@@ -11,8 +11,13 @@ direct path between start and goal collides while detours exist:
   centred on the tray's position halfway along the obstacle-free direct geodesic, two more lie
   at random between the tables (edges 5-20 cm).
 
-Boxes that would touch the start or goal configuration are redrawn. The same seed always gives
-the same scene and problem (numpy Generator seeded with (scenario index, seed)).
+Boxes that would touch the start or goal configuration are redrawn. The same seed gives the
+same scene and problem on one machine (numpy Generator seeded with (scenario index, seed)). On
+another CPU the floating-point results differ in the last bits, and the dual-arm endpoint
+sampler (Newton projections of random 14-joint configurations, then a continuation walk)
+amplifies such differences: a 1e-15 rad change in one projection's start can move the goal by
+radians, so another CPU may draw other endpoints from the same seed. A committed problem is
+therefore its stored arrays (``problems.ProblemSet``), not its regeneration.
 """
 
 from __future__ import annotations
@@ -163,7 +168,10 @@ def sample_endpoint(
     return None
 
 
-def _geodesic(scenario: Scenario, checker: CollisionChecker, c, a, b):
+def direct_geodesic(scenario: Scenario, checker: CollisionChecker, c, a, b):
+    """The discrete geodesic from a to b on the scenario's manifold under ``checker``
+    (``geodesic.motion_valid``); ``Problem.direct_path_collides`` is ``not .valid``."""
+
     def proj(q):
         r = project(scenario.constraint, q, c, validate=False)
         return r.q, r.converged
@@ -194,7 +202,7 @@ def make_problem(scenario: Scenario, seed: int, max_attempts: int = 20) -> Probl
         c_lo, c_hi = _clutter_region(scenario)
         if scenario.dual_arm:
             # one box where the tray is halfway along the obstacle-free direct geodesic
-            walk = _geodesic(scenario, free, c, start, goal)
+            walk = direct_geodesic(scenario, free, c, start, goal)
             mid = walk.waypoints[len(walk.waypoints) // 2]
             pose = scenario.robot.frame_pose(mid, scenario.robot.ee_frames[0]) * tray_placement(c)
             centre_lo = pose.translation - 0.05
@@ -211,6 +219,6 @@ def make_problem(scenario: Scenario, seed: int, max_attempts: int = 20) -> Probl
                     break
         scene = build_scene(scenario, seed, boxes)
         checker = scenario.collision_checker(c, boxes)
-        direct = _geodesic(scenario, checker, c, start, goal)
+        direct = direct_geodesic(scenario, checker, c, start, goal)
         return Problem(scene, c, start, goal, not direct.valid, direct.reason)
     raise RuntimeError(f"{scenario.name} seed {seed}: no valid start/goal pair in {max_attempts} attempts")

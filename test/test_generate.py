@@ -12,7 +12,7 @@ from lpo_planner.collision import CollisionChecker
 from lpo_planner.data import generate as gen
 from lpo_planner.data.generate import GenerateConfig, generate, load_manifold, load_scene_file
 from lpo_planner.grid import box_index_range
-from lpo_planner.problems import load_problem_set
+from lpo_planner.problems import PORTABLE_REGENERATION, REGENERATION_ATOL_RAD, load_problem_set
 from lpo_planner.scenarios import SCENARIO_NAMES, load_scenario
 from lpo_planner.scene import build_scene
 
@@ -100,8 +100,14 @@ def test_scene_files(runs, name):
             ps = load_problem_set(name)
             k = int(index)
             assert ps.seeds[k] == rec.seed
-            assert np.array_equal(ps.conditions[k], rec.condition)
-            assert np.array_equal(ps.starts[k], rec.start) and np.array_equal(ps.goals[k], rec.goal)
+            np.testing.assert_allclose(rec.condition, ps.conditions[k], rtol=0, atol=1e-12)
+            if name in PORTABLE_REGENERATION:  # elsewhere another CPU may draw other endpoints
+                np.testing.assert_allclose(rec.start, ps.starts[k], rtol=0, atol=REGENERATION_ATOL_RAD)
+                np.testing.assert_allclose(rec.goal, ps.goals[k], rtol=0, atol=REGENERATION_ATOL_RAD)
+            for q in (rec.start, rec.goal):  # a valid problem of that scene either way
+                assert np.linalg.norm(scenario.constraint.value(q, rec.condition)) <= 1e-4
+                assert scenario.robot.within_limits(q, tol_rad=0.0)
+                assert scenario.collision_checker(rec.condition, rec.boxes).is_valid(q)
         else:
             assert rec.start is None
 
@@ -115,8 +121,11 @@ def test_independent_of_workers_and_resumes_an_extension(runs, tmp_path):
     assert not second.manifold_written and second.scenes_written == 1 and second.scenes_skipped == 2
     a, b = _arrays(runs[name][1]), _arrays(tmp_path / name)
     assert a.keys() == b.keys()
-    for key in a:
-        assert np.array_equal(a[key], b[key]), key
+    for key in a:  # floats within rounding: each run's scenes come from other worker processes
+        if np.issubdtype(a[key].dtype, np.floating):
+            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-9, err_msg=str(key))
+        else:
+            assert np.array_equal(a[key], b[key]), key
 
 
 def test_other_seed_gives_other_data(runs, tmp_path):

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from lpo_planner.problems import BENCHMARK_SEED_BASE, load_problem, load_problem_set, problem_set_path
+from lpo_planner.problems import (BENCHMARK_SEED_BASE, PORTABLE_REGENERATION, REGENERATION_ATOL_RAD, load_problem,
+                                  load_problem_set, problem_set_path)
 from lpo_planner.scenarios import SCENARIO_NAMES, load_scenario
-from lpo_planner.scene import make_problem
+from lpo_planner.scene import direct_geodesic, make_problem
 
 
 @pytest.fixture(scope="module", params=SCENARIO_NAMES)
@@ -58,13 +59,28 @@ def test_dual_arm_tray_moves_between_tables(scenario):
 
 
 def test_recomputed_direct_path_matches_the_stored_flag(scenario):
-    # a stored problem regenerates bit for bit from its seed
+    """The flag is recomputed from the stored start, goal and boxes (the problem's identity)."""
     ps = load_problem_set(scenario.name)
     for k in (0, 1):
+        p = load_problem(scenario, k, ps)
+        checker = scenario.collision_checker(p.condition, p.scene.boxes)
+        walk = direct_geodesic(scenario, checker, p.condition, p.start, p.goal)
+        assert (not walk.valid) == ps.direct_path_collides[k], (k, walk.reason)
+
+
+def test_portable_problems_regenerate_within_tolerance(scenario):
+    """On any CPU, a single-arm problem regenerates from its seed to within REGENERATION_ATOL_RAD
+    (not bit for bit: other CPUs round differently in the last bits)."""
+    if scenario.name not in PORTABLE_REGENERATION:
+        pytest.skip("dual-arm endpoints do not regenerate across CPUs (scene module docstring)")
+    ps = load_problem_set(scenario.name)
+    for k in range(10):
         if ps.replaced[k] >= 0:
             continue
         p = make_problem(scenario, int(ps.seeds[k]))
-        assert np.array_equal(p.start, ps.starts[k]) and np.array_equal(p.goal, ps.goals[k])
+        np.testing.assert_allclose(p.condition, ps.conditions[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(p.start, ps.starts[k], rtol=0, atol=REGENERATION_ATOL_RAD)
+        np.testing.assert_allclose(p.goal, ps.goals[k], rtol=0, atol=REGENERATION_ATOL_RAD)
         assert p.direct_path_collides == ps.direct_path_collides[k]
 
 
