@@ -50,6 +50,6 @@
     # default seed of requests that say 0; 0: a fresh one each request
     seed: 0
     # largest accepted map, in cells (checked before allocating)
-    max_map_cells: 16777216
+    max_map_cells: 2097152
     # torch CPU threads; 0 keeps torch's default
     torch_threads: 1

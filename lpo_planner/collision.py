@@ -244,6 +244,43 @@ def occupancy_octree(occupancy: np.ndarray, grid: GridSpec) -> tuple[coal.OcTree
     return octree, pin.SE3(np.eye(3), np.array(grid.origin_m, dtype=float))
 
 
+@dataclass(frozen=True, eq=False)
+class MapGeometry:
+    """An occupancy grid as Coal obstacles, built once per map and shared by every checker.
+
+    Building the representation (merged boxes, or one octree of the occupied cells) is the
+    costly part of a checker for a large map; ``CollisionChecker(..., map_geometry=...)`` adds
+    these objects (the Coal geometries are shared, not copied), so a checker per condition or per
+    planner costs only the robot's own model.
+
+    Attributes:
+        objects: ``(name, Coal geometry, world placement)`` per obstacle (none for an empty map).
+        representation: ``"none"``, ``"<n> merged boxes"`` or ``"octree"``.
+        occupied_cells: occupied cells of the map.
+    """
+
+    objects: tuple[tuple[str, coal.CollisionGeometry, pin.SE3], ...]
+    representation: str
+    occupied_cells: int
+
+    @classmethod
+    def from_occupancy(cls, occupancy: np.ndarray, grid: GridSpec, max_grid_boxes: int = MAX_GRID_BOXES) -> MapGeometry:
+        """Merged boxes while the grid merges into at most ``max_grid_boxes``, else one octree
+        (module docstring); both cover exactly the occupied cells of ``occupancy`` (bool,
+        shape ``grid.shape``)."""
+        occ = _check_occupancy(occupancy, grid)
+        count = int(np.count_nonzero(occ))
+        if count == 0:
+            return cls((), "none", 0)
+        merged = occupancy_boxes(occ, grid, stop_after=int(max_grid_boxes) + 1)
+        if len(merged) <= max_grid_boxes:
+            objects = tuple((f"grid_box_{k}", coal.Box(*b.size_m), pin.SE3(np.eye(3), np.array(b.center_m, dtype=float)))
+                            for k, b in enumerate(merged))
+            return cls(objects, f"{len(merged)} merged boxes", count)
+        octree, placement = occupancy_octree(occ, grid)
+        return cls((("occupancy_grid", octree, placement),), "octree", count)
+
+
 def _check_occupancy(occupancy: np.ndarray, grid: GridSpec | None) -> np.ndarray:
     if not isinstance(grid, GridSpec):
         raise ValueError("an occupancy grid needs its GridSpec (grid=...)")
@@ -264,6 +301,8 @@ class CollisionChecker:
         grid: Layout of ``occupancy``; required with it.
         max_grid_boxes: The occupancy grid is checked as merged boxes when it merges into at most
             this many, else as one octree (0: always the octree). See the module docstring.
+        map_geometry: A map already turned into obstacles (``MapGeometry``), instead of
+            ``occupancy`` and ``grid``.
 
     Attributes:
         boxes, occupancy, grid: The current obstacles (as last given to ``set_environment``).
@@ -281,6 +320,7 @@ class CollisionChecker:
         grid: GridSpec | None = None,
         *,
         max_grid_boxes: int = MAX_GRID_BOXES,
+        map_geometry: MapGeometry | None = None,
     ) -> None:
         self.robot = robot
         self.max_grid_boxes = int(max_grid_boxes)
@@ -301,11 +341,12 @@ class CollisionChecker:
             unknown = sorted(set(obj.touching_links) - link_names)
             if unknown:
                 raise ValueError(f"attached object {obj.name!r}: touching_links not in {robot.name}: {unknown}")
-        self.set_environment(boxes, occupancy, grid)
+        self.set_environment(boxes, occupancy, grid, map_geometry)
 
     # ----------------------------------------------------------------------------------- setup
     def set_environment(
-        self, boxes: Sequence[Box] = (), occupancy: np.ndarray | None = None, grid: GridSpec | None = None
+        self, boxes: Sequence[Box] = (), occupancy: np.ndarray | None = None, grid: GridSpec | None = None,
+        map_geometry: MapGeometry | None = None,
     ) -> None:
         """Replace every obstacle (boxes and occupancy grid) and rebuild the collision model.
 
@@ -313,34 +354,24 @@ class CollisionChecker:
             boxes: Axis-aligned box obstacles, world frame.
             occupancy: Occupied cells, bool, shape ``grid.shape`` (optional).
             grid: Layout of ``occupancy``; required with it.
-
-        Measured: 3.6 ms for the dual arm with 2 boxes and a voxelised 32^3 scene (the grid merge
-        takes 2 ms of it, up to 7 ms for a noisy grid).
+            map_geometry: The grid already built (``MapGeometry``), instead of ``occupancy``.
         """
         boxes = tuple(boxes)
         for k, box in enumerate(boxes):
             if not isinstance(box, Box):
                 raise ValueError(f"boxes[{k}] is a {type(box).__name__}, not a lpo_planner.geometry.Box")
+        if map_geometry is not None and occupancy is not None:
+            raise ValueError("give either occupancy (with grid) or map_geometry, not both")
         obstacles: list[tuple[str, coal.CollisionGeometry, pin.SE3]] = [
             (f"box_{k}", coal.Box(*box.size_m), pin.SE3(np.eye(3), np.array(box.center_m, dtype=float)))
             for k, box in enumerate(boxes)
         ]
-        representation = "none"
         if occupancy is not None:
-            occ = _check_occupancy(occupancy, grid)
-            if occ.any():
-                merged = occupancy_boxes(occ, grid, stop_after=self.max_grid_boxes + 1)
-                if len(merged) <= self.max_grid_boxes:
-                    representation = f"{len(merged)} merged boxes"
-                    obstacles += [
-                        (f"grid_box_{k}", coal.Box(*b.size_m), pin.SE3(np.eye(3), np.array(b.center_m, dtype=float)))
-                        for k, b in enumerate(merged)
-                    ]
-                else:
-                    octree, placement = occupancy_octree(occ, grid)
-                    representation = "octree"
-                    obstacles.append(("occupancy_grid", octree, placement))
-        self.grid_representation = representation
+            map_geometry = MapGeometry.from_occupancy(occupancy, grid, self.max_grid_boxes)
+        if map_geometry is not None:
+            obstacles += list(map_geometry.objects)
+        self.grid_representation = map_geometry.representation if map_geometry is not None else "none"
+        self.map_geometry = map_geometry
         self.boxes = boxes
         self.occupancy = None if occupancy is None else np.array(occupancy, dtype=bool)
         self.grid = grid if occupancy is not None else None

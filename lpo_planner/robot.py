@@ -308,7 +308,12 @@ def configuration_from_names(names: Sequence[str], positions: Sequence[float], j
     if duplicated_expected:
         raise ValueError(f"joint_names holds duplicated names {duplicated_expected}")
     names = list(names)
-    values = np.asarray(positions, dtype=np.float64).reshape(-1)
+    try:
+        values = np.asarray(positions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{label}: position must be a flat list of numbers (rad or m), one per name") from None
+    if values.ndim != 1:
+        raise ValueError(f"{label}: position must be a flat list of numbers, got shape {values.shape}")
     if values.shape[0] != len(names):
         raise ValueError(f"{label}: position has {values.shape[0]} entries but name has {len(names)}")
     duplicated = sorted(n for n, c in Counter(names).items() if c > 1)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .collision import AttachedObject, CollisionChecker, held_cylinder, tray
+from .collision import AttachedObject, CollisionChecker, MapGeometry, held_cylinder, tray
 from .constraints import (ClosedChainConstraint, ClosedChainLevelConstraint, Constraint, OrientationConstraint,
                           tray_placement, tray_size_m)
 from .envelope import SphereEnvelope, box_sphere_grid, cylinder_spheres
@@ -85,13 +85,15 @@ class Scenario:
         return [tray(self.robot, c)] if self.dual_arm else [held_cylinder(self.robot)]
 
     def collision_checker(self, c, boxes=(), occupancy: np.ndarray | None = None, grid: GridSpec | None = None,
-                          include_fixed: bool = True) -> CollisionChecker:
+                          include_fixed: bool = True, map_geometry: MapGeometry | None = None) -> CollisionChecker:
         """A Coal checker for condition c with the fixed objects (unless ``include_fixed`` is
         False) plus ``boxes``, and optionally an occupancy grid laid out by ``grid`` (default:
-        ``self.grid``; any grid works for exact checks, e.g. a finer sensor map)."""
+        ``self.grid``; any grid works for exact checks, e.g. a finer sensor map) or a map already
+        built into obstacles (``map_geometry``)."""
         grid = (grid or self.grid) if occupancy is not None else None
         fixed = tuple(self.fixed_boxes) if include_fixed else ()
-        return CollisionChecker(self.robot, self.attached_objects(c), fixed + tuple(boxes), occupancy, grid)
+        return CollisionChecker(self.robot, self.attached_objects(c), fixed + tuple(boxes), occupancy, grid,
+                                map_geometry=map_geometry)
 
     def attached_spheres(self, conditions: np.ndarray) -> tuple[str, np.ndarray, np.ndarray]:
         """Spheres covering the held object, in the frame it is attached to.

@@ -10,14 +10,20 @@ a message naming the file and the reason), warms the networks up, and plans a re
 1. resolve defaults (empty scenario / planner, zero interval / time / seed) and validate the
    request: each problem maps to the ``lpo_planner_msgs/srv/PlanPath`` error code (the MoveIt
    numbers, ``ErrorCode``) with a message naming the field and value;
-2. take a planner for (snapshot, scenario, planner, interval) from a small cache: learned
+2. take a planner for (snapshot, scenario, planner) from a small cache: learned
    planners get the snapshot's resampled occupancy and SDF for their networks (and their
    encodings, computed once per map by ``encode_snapshot``), every planner
    checks collisions exactly (Coal) against the full-resolution map plus, by default, the
    scenario's fixed objects;
-3. ``Planner.plan``: endpoint checks, search, verification, shortcutting, time parameterisation.
+3. ``Planner.plan`` with what is left of the request's time limit, which bounds the whole
+   answer: endpoint checks, search, verification, shortcutting, time parameterisation.
 
-Not thread-safe: the node runs one plan at a time (a mutually exclusive callback group).
+Bounded: one planner per (scenario, planner) and map, however many distinct settings requests
+carry; every planner shares the map's collision obstacles (built when the map was installed);
+answer messages are cut to ``MAX_MESSAGE_CHARS`` and echoed request strings to ``MAX_ECHO_CHARS``.
+
+Not thread-safe: the node runs one plan at a time (a mutually exclusive callback group); only
+``cancel`` may be called from another thread.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .collision import MapGeometry
 from .networks.bundle import VALIDITY_HEADS, ScenarioModels, load_models
 from .planning import PLANNERS, PlanResult, PlanStatus, make_planner
 from .planning.base import Planner
@@ -65,6 +72,25 @@ class ErrorCode(enum.IntEnum):
 
 SERVICE_PLANNERS = ("lcbirrt_lpo", "lcbirrt", "latent_sampling", "cbirrt2", "precomputed_graph")
 """Planners the service offers (the registry may hold more, e.g. benchmark peers)."""
+MAX_MESSAGE_CHARS = 1000
+"""Longest answer message; request strings are shown cut to ``MAX_ECHO_CHARS``."""
+MAX_ECHO_CHARS = 64
+
+
+def clip(text: object, limit: int = MAX_ECHO_CHARS) -> str:
+    """``str(text)`` cut to ``limit`` characters (with a note of the length), so a request's
+    strings never flood an answer or a log line."""
+    text = str(text)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def _seconds(value: float, limit: float) -> str:
+    """``value`` in seconds with enough digits to differ from ``limit`` when it does."""
+    for digits in range(3, 18):
+        shown = f"{value:.{digits}g}"
+        if value == limit or shown != f"{limit:.{digits}g}":
+            return shown
+    return repr(value)
 
 
 @dataclass(frozen=True)
@@ -205,6 +231,7 @@ _STATUS_CODES = {
     PlanStatus.TIMED_OUT: ErrorCode.TIMED_OUT,
     PlanStatus.FAILED: ErrorCode.PLANNING_FAILED,
     PlanStatus.INVALID_PATH: ErrorCode.INVALID_MOTION_PLAN,
+    PlanStatus.CANCELLED: ErrorCode.FAILURE,
 }
 
 
@@ -247,6 +274,9 @@ class PlanningService:
         }
         self._cache: dict[tuple, Planner] = {}
         self._cache_sequence = -1
+        self._running: Planner | None = None
+        self._closing = False
+        self._busy = False
         self.warm_up_time_s = self._warm_up() if self.config.warm_up else 0.0
 
     def _warm_up(self) -> float:
@@ -272,12 +302,12 @@ class PlanningService:
         name = request.scenario or cfg.default_scenario
         if name not in self.scenarios:
             raise RequestError(ErrorCode.INVALID_GROUP_NAME,
-                               f"unknown scenario {name!r}; this node serves {sorted(self.scenarios)}")
+                               f"unknown scenario {clip(repr(name))}; this node serves {sorted(self.scenarios)}")
         scenario = self.scenarios[name]
         planner = request.planner or cfg.default_planner
         if planner not in SERVICE_PLANNERS:
             raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST,
-                               f"unknown planner {planner!r}; known: {', '.join(SERVICE_PLANNERS)}")
+                               f"unknown planner {clip(repr(planner))}; known: {', '.join(SERVICE_PLANNERS)}")
         interval = int(request.lpo_interval)
         if interval < 0:
             raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST, f"lpo_interval must be >= 0 (0: default), got {interval}")
@@ -285,10 +315,11 @@ class PlanningService:
         t = float(request.allowed_planning_time_s)
         if not math.isfinite(t) or t < 0:
             raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST,
-                               f"allowed_planning_time must be a finite number of seconds >= 0 (0: default), got {t!r}")
+                               f"allowed_planning_time must be a finite number of seconds >= 0 (0: default), got {t:.6g}")
         if t > cfg.max_planning_time_s:
             raise RequestError(ErrorCode.INVALID_MOTION_PLAN_REQUEST,
-                               f"allowed_planning_time {t:g} s exceeds the node's maximum of {cfg.max_planning_time_s:g} s")
+                               f"allowed_planning_time {_seconds(t, cfg.max_planning_time_s)} s exceeds the node's "
+                               f"maximum of {_seconds(cfg.max_planning_time_s, t)} s")
         t = t or cfg.default_planning_time_s
         seed = int(request.seed) or int(cfg.seed) or int(np.random.default_rng().integers(1, 2**32))
         condition = np.asarray(request.condition, dtype=float).reshape(-1)
@@ -304,14 +335,16 @@ class PlanningService:
             try:
                 states.append(configuration_from_names(names, positions, scenario.robot.joint_names, label))
             except ValueError as exc:
-                raise RequestError(ErrorCode.INVALID_ROBOT_STATE, str(exc)) from None
+                raise RequestError(ErrorCode.INVALID_ROBOT_STATE, clip(exc, MAX_MESSAGE_CHARS)) from None
         return _Resolved(scenario, planner, interval, t, seed, condition, states[0], states[1])
 
-    def check_snapshot(self, snapshot: MapSnapshot | None) -> None:
-        """Raise ``RequestError`` (COLLISION_CHECKING_UNAVAILABLE) without a usable map."""
+    def check_snapshot(self, snapshot: MapSnapshot | None, rejected: str = "") -> None:
+        """Raise ``RequestError`` (COLLISION_CHECKING_UNAVAILABLE) without a usable map;
+        ``rejected`` is why the latest map received was refused ("" if it was not)."""
         if snapshot is None:
             raise RequestError(ErrorCode.COLLISION_CHECKING_UNAVAILABLE,
-                               "no collision map (lpo_planner_msgs/VoxelGrid) received yet")
+                               f"no valid collision map yet: the last map received was rejected: {rejected}" if rejected
+                               else "no collision map (lpo_planner_msgs/VoxelGrid) received yet")
         limit = self.config.map_timeout_s
         if limit > 0 and snapshot.age_s() > limit:
             raise RequestError(ErrorCode.COLLISION_CHECKING_UNAVAILABLE,
@@ -327,11 +360,17 @@ class PlanningService:
 
     # ---------------------------------------------------------------------------- planning
     def planner_for(self, snapshot: MapSnapshot, scenario: Scenario, name: str, interval: int) -> Planner:
-        """A planner bound to ``snapshot`` (cached while the snapshot is current)."""
+        """A planner bound to ``snapshot``, with LPO every ``interval``-th Reached event.
+
+        One planner per (scenario, planner name) while the snapshot is current, whatever the
+        request's settings (they are applied to it per request), so memory does not grow with
+        distinct requests; every planner shares the snapshot's collision obstacles, built when
+        the map was installed.
+        """
         if snapshot.sequence != self._cache_sequence:
             self._cache.clear()
             self._cache_sequence = snapshot.sequence
-        key = (scenario.name, name, interval if name == "lcbirrt_lpo" else 0)
+        key = (scenario.name, name)
         planner = self._cache.get(key)
         if planner is None:
             cfg = self.config
@@ -343,36 +382,82 @@ class PlanningService:
                     view = snapshot.views[scenario.name]
                     extra.update(occupancy=view.occupancy, sdf=view.sdf, grid_features=view.features)
                     options.update(gamma=cfg.gamma, n_max=int(cfg.n_max))
-                    if name == "lcbirrt_lpo":
-                        options["interval"] = interval
             planner = make_planner(name, scenario, (), **options, **extra)
-            planner.set_collision_map(snapshot.occupancy, snapshot.grid, cfg.include_fixed_objects)
+            geometry = snapshot.collision_geometry
+            if geometry is None:  # a snapshot built without its obstacles: build them once, here
+                geometry = MapGeometry.from_occupancy(snapshot.occupancy, snapshot.grid)
+            planner.set_collision_map(geometry, include_fixed_objects=cfg.include_fixed_objects)
             self._cache[key] = planner
+        if name == "lcbirrt_lpo" and planner.options.interval != interval:
+            planner.options = dataclasses.replace(planner.options, interval=interval)
         return planner
 
-    def plan(self, request: PlanRequest, snapshot: MapSnapshot | None) -> PlanOutcome:
-        """Validate and plan one request against ``snapshot``; never raises."""
+    @property
+    def busy(self) -> bool:
+        """Whether a plan is running."""
+        return self._busy
+
+    def cancel(self) -> None:
+        """Stop the running plan (it answers FAILURE, "cancelled") and refuse new ones: for a
+        shutdown. Safe to call from another thread."""
+        self._closing = True
+        planner = self._running
+        if planner is not None:
+            planner.cancel()
+
+    def plan(self, request: PlanRequest, snapshot: MapSnapshot | None, rejected_map: str = "") -> PlanOutcome:
+        """Validate and plan one request against ``snapshot``; never raises.
+
+        The answer comes within the request's time limit (MoveIt's ``allowed_planning_time``):
+        validation and planner set-up count, and the planner gets what is left for the search,
+        the verification it always completes, shortcutting and time parameterisation.
+        ``rejected_map``: why the latest map received was refused ("" if it was not).
+        """
         t0 = time.perf_counter()
+        self._busy = True
+        try:
+            return self._plan(request, snapshot, rejected_map, t0)
+        finally:
+            self._busy = False
+
+    def _plan(self, request: PlanRequest, snapshot: MapSnapshot | None, rejected_map: str, t0: float) -> PlanOutcome:
         resolved = None
         try:
+            if self._closing:
+                raise RequestError(ErrorCode.FAILURE, "the planner is shutting down")
             resolved = self.resolve(request)
-            self.check_snapshot(snapshot)
+            self.check_snapshot(snapshot, rejected_map)
             planner = self.planner_for(snapshot, resolved.scenario, resolved.planner, resolved.interval)
-            result = planner.plan(resolved.start, resolved.goal, resolved.condition,
-                                  time_limit_s=resolved.time_limit_s, seed=resolved.seed)
+            left_s = resolved.time_limit_s - (time.perf_counter() - t0)
+            if left_s <= 0.0:
+                raise RequestError(ErrorCode.TIMED_OUT, f"no time left to plan within {resolved.time_limit_s:g} s")
+            self._running = planner
+            if self._closing:
+                planner.cancel()
+            try:
+                result = planner.plan(resolved.start, resolved.goal, resolved.condition, time_limit_s=left_s,
+                                      seed=resolved.seed, answer_within_limit=True)
+            finally:
+                self._running = None
         except RequestError as exc:
-            return self._outcome(exc.code, str(exc), resolved, None, t0, snapshot)
+            return self._outcome(exc.code, str(exc), resolved, None, t0, snapshot, rejected_map)
         except Exception as exc:  # a bug: report it, keep serving
             return self._outcome(ErrorCode.FAILURE, f"internal error: {type(exc).__name__}: {exc}", resolved, None, t0,
-                                 snapshot)
+                                 snapshot, rejected_map)
         if result.status in (PlanStatus.START_INVALID, PlanStatus.GOAL_INVALID):
             code = _endpoint_code(result)
         else:
             code = _STATUS_CODES[result.status]
-        return self._outcome(code, result.message, resolved, result, t0, snapshot)
+        message = result.message
+        if result.status is PlanStatus.CANCELLED:
+            message = f"the planner is shutting down: {message}"
+        return self._outcome(code, message, resolved, result, t0, snapshot, rejected_map)
 
     def _outcome(self, code: ErrorCode, message: str, resolved: _Resolved | None, result: PlanResult | None,
-                 t0: float, snapshot: MapSnapshot | None) -> PlanOutcome:
+                 t0: float, snapshot: MapSnapshot | None, rejected_map: str = "") -> PlanOutcome:
+        if rejected_map and snapshot is not None:
+            message += f" (planned against map {snapshot.sequence}: the latest map received was rejected: {rejected_map})"
+        message = clip(message, MAX_MESSAGE_CHARS)
         if resolved is None:
             return PlanOutcome(code, message, total_time_s=time.perf_counter() - t0)
         return PlanOutcome(code, message, resolved.scenario.name, resolved.planner, resolved.seed,

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .collision import MapGeometry
 from .geometry import GridSpec
 from .scenarios import Scenario
 from .sdf import SignedDistanceField
@@ -30,6 +31,36 @@ from .sdf import SignedDistanceField
 OVERLAP_EPSILON = 1e-6
 """Overlaps thinner than this fraction of a model cell do not occupy it (rounding of aligned
 grids)."""
+
+
+MAX_CELL_INDEX = 2**31
+"""Largest |cell index| a map may have in the world frame (|origin| / resolution + size): beyond
+it, indices are not exact in float64 arithmetic and not representable in int32 (``check_map_grid``)."""
+
+
+def check_map_grid(grid: GridSpec) -> None:
+    """Raise ValueError when the cell indices of ``grid`` in the world frame cannot be
+    represented: a map more than ``MAX_CELL_INDEX`` cells from the world origin (e.g. an origin of
+    1e17 m at 1 cm) would overflow index arithmetic rather than lie anywhere near the robot."""
+    extent = np.abs(grid.origin_m) / grid.resolution_m + np.asarray(grid.shape)
+    if not np.all(extent < MAX_CELL_INDEX):
+        raise ValueError(f"map cell indices are not representable: origin {grid.origin_m.tolist()} m at "
+                         f"{grid.resolution_m:g} m per cell lies {float(extent.max()):.3g} cells from the world "
+                         f"origin (limit {MAX_CELL_INDEX})")
+
+
+def _axis_overlaps(n_source: int, lo_source_m: float, res_source_m: float, n_target: int, lo_target_m: float,
+                   res_target_m: float) -> np.ndarray:
+    """(n_target, n_source) float32: 1 where target cell t overlaps source cell i along one axis
+    by more than ``OVERLAP_EPSILON`` of a target cell."""
+    i = np.arange(n_source, dtype=np.float64)
+    lo_f = (lo_source_m + i * res_source_m - lo_target_m) / res_target_m
+    hi_f = lo_f + res_source_m / res_target_m
+    # clipped in float before the integer cast: far-away cells cannot overflow
+    lo = np.floor(np.clip(lo_f + OVERLAP_EPSILON, -1.0, n_target + 1.0)).astype(np.int64)
+    hi = np.ceil(np.clip(hi_f - OVERLAP_EPSILON, -1.0, n_target + 1.0)).astype(np.int64) - 1  # inclusive
+    t = np.arange(n_target)[:, None]
+    return ((t >= lo[None, :]) & (t <= hi[None, :])).astype(np.float32)
 
 
 def resample_occupancy(occupancy: np.ndarray, source: GridSpec, target: GridSpec) -> np.ndarray:
@@ -42,8 +73,11 @@ def resample_occupancy(occupancy: np.ndarray, source: GridSpec, target: GridSpec
 
     Returns:
         bool array of shape ``target.shape``. Identical grids give a copy of ``occupancy``.
-        Cost: one vectorised pass per offset inside the widest source cell's footprint
-        (about 20 ms for 10^5 occupied cells here).
+
+    Cells are axis-aligned boxes, so a target cell overlaps a source cell exactly when their
+    intervals overlap on each axis: the resampling is three 1-D overlap matrices contracted with
+    the occupancy (counts in float32, exact below 2^24 per cell), linear in the map's cells
+    whatever its occupancy pattern.
     """
     occupancy = np.asarray(occupancy, dtype=bool)
     if occupancy.shape != source.shape:
@@ -51,31 +85,13 @@ def resample_occupancy(occupancy: np.ndarray, source: GridSpec, target: GridSpec
     if (source.shape == target.shape and source.resolution_m == target.resolution_m
             and np.array_equal(source.origin_m, target.origin_m)):
         return occupancy.copy()
-    out = np.zeros(target.shape, dtype=bool)
-    cells = np.argwhere(occupancy)
-    if len(cells) == 0:
-        return out
-    lo_m = source.origin_m + cells * source.resolution_m
-    lo_f = (lo_m - target.origin_m) / target.resolution_m
-    hi_f = lo_f + source.resolution_m / target.resolution_m
-    lo = np.floor(lo_f + OVERLAP_EPSILON).astype(np.int64)
-    hi = np.ceil(hi_f - OVERLAP_EPSILON).astype(np.int64) - 1  # inclusive
-    lo = np.maximum(lo, 0)
-    hi = np.minimum(hi, target.shape_array - 1)
-    inside = np.all(lo <= hi, axis=1)
-    lo, hi = lo[inside], hi[inside]
-    if len(lo) == 0:
-        return out
-    span = int((hi - lo).max()) + 1
-    for dx in range(span):
-        for dy in range(span):
-            for dz in range(span):
-                idx = lo + np.array([dx, dy, dz])
-                keep = np.all(idx <= hi, axis=1)
-                if keep.any():
-                    k = idx[keep]
-                    out[k[:, 0], k[:, 1], k[:, 2]] = True
-    return out
+    mx, my, mz = (_axis_overlaps(source.shape[a], source.origin_m[a], source.resolution_m, target.shape[a],
+                                 target.origin_m[a], target.resolution_m) for a in range(3))
+    counts = occupancy.astype(np.float32)
+    counts = np.tensordot(mx, counts, axes=(1, 0))  # (Tx, Sy, Sz)
+    counts = np.tensordot(counts, my, axes=(1, 1))  # (Tx, Sz, Ty)
+    counts = np.tensordot(counts, mz, axes=(1, 1))  # (Tx, Ty, Tz)
+    return counts > 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,7 +122,9 @@ class MapSnapshot:
         occupancy: bool, shape ``grid.shape``, read-only: the map for exact checks.
         grid: its layout.
         views: per scenario name, the resampled occupancy and SDF.
-        build_time_s: time from the validated array to this snapshot (resampling + SDF), s.
+        build_time_s: time from the validated array to this snapshot (resampling + SDF +
+            collision obstacles), s.
+        collision_geometry: the map as Coal obstacles, shared by every planner's checker.
     """
 
     sequence: int
@@ -117,6 +135,7 @@ class MapSnapshot:
     grid: GridSpec
     views: Mapping[str, ScenarioView] = field(default_factory=dict)
     build_time_s: float = 0.0
+    collision_geometry: MapGeometry | None = None
 
     @property
     def occupied_cells(self) -> int:
@@ -130,8 +149,9 @@ class MapSnapshot:
 
 def build_snapshot(occupancy: np.ndarray, grid: GridSpec, scenarios: Sequence[Scenario], sequence: int = 1,
                    frame_id: str = "world", stamp_s: float = 0.0,
-                   received_monotonic_s: float | None = None) -> MapSnapshot:
-    """Resample a map onto every scenario's model grid and compute each SDF.
+                   received_monotonic_s: float | None = None, collision: bool = True) -> MapSnapshot:
+    """Resample a map onto every scenario's model grid, compute each SDF and (with ``collision``)
+    build the map's exact collision obstacles (``collision.MapGeometry``), so no request builds them.
 
     Args:
         occupancy: bool, shape ``grid.shape``.
@@ -144,6 +164,7 @@ def build_snapshot(occupancy: np.ndarray, grid: GridSpec, scenarios: Sequence[Sc
     occ = np.array(occupancy, dtype=bool)
     if occ.shape != grid.shape:
         raise ValueError(f"occupancy of shape {occ.shape} does not match its grid {grid.shape}")
+    check_map_grid(grid)
     occ.setflags(write=False)
     views = {}
     for s in scenarios:
@@ -151,4 +172,5 @@ def build_snapshot(occupancy: np.ndarray, grid: GridSpec, scenarios: Sequence[Sc
         model.setflags(write=False)
         views[s.name] = ScenarioView(model, SignedDistanceField.from_occupancy(model, s.grid))
     return MapSnapshot(sequence, frame_id, float(stamp_s), received, occ, grid, views,
-                       build_time_s=time.perf_counter() - t0)
+                       build_time_s=time.perf_counter() - t0,
+                       collision_geometry=MapGeometry.from_occupancy(occ, grid) if collision else None)

@@ -85,6 +85,9 @@ def load_network(folder: Path, kind: str, scenario: Scenario, file: str | None =
         raise ModelError(f"{path}: cannot be read ({type(exc).__name__}: {exc})") from exc
     if not isinstance(blob, dict) or not {"meta", "config", "state_dict"} <= set(blob):
         raise ModelError(f"{path}: not an lpo_planner model file")
+    for part in ("meta", "config", "state_dict"):
+        if not isinstance(blob[part], dict):
+            raise ModelError(f"{path}: its {part} is a {type(blob[part]).__name__}, not a dict")
     expected = _expected(kind, scenario)
     for key, value in expected.items():
         if blob["meta"].get(key) != value:
@@ -101,7 +104,10 @@ def load_network(folder: Path, kind: str, scenario: Scenario, file: str | None =
         if config["sphere_input"] != size:
             raise ModelError(f"{path}: takes {config['sphere_input']} geometry inputs, but scenario {scenario.name} "
                              f"has {size} (12 per joint and one per envelope sphere)")
-    net = build_network(kind, scenario, **config)
+    try:
+        net = build_network(kind, scenario, **config)
+    except (TypeError, ValueError) as exc:  # an unknown or ill-typed configuration key
+        raise ModelError(f"{path}: its configuration does not build a {kind} network ({type(exc).__name__}: {exc})") from exc
     try:
         net.load_state_dict(blob["state_dict"])
     except RuntimeError as exc:
@@ -136,7 +142,12 @@ def load_models(folder: Path, scenario: Scenario, require: tuple[str, ...] = ("c
     if "cvae" not in nets:
         raise ModelError(f"{folder}: the CVAE is required")
     card_path = folder / CARD_FILE
-    card = json.loads(card_path.read_text()) if card_path.is_file() else {}
+    try:
+        card = json.loads(card_path.read_text()) if card_path.is_file() else {}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelError(f"{card_path}: not a readable JSON model card ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(card, dict):
+        raise ModelError(f"{card_path}: a model card must be a JSON object, got a {type(card).__name__}")
     for p in (n.parameters() for n in nets.values()):
         for t in p:
             t.requires_grad_(False)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import inspect
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -38,7 +39,7 @@ from typing import ClassVar
 import numpy as np
 import torch
 
-from ..collision import CollisionChecker
+from ..collision import CollisionChecker, MapGeometry
 from ..constraints import project
 from ..geodesic import GEODESIC_MAX_STEP_RATIO, GEODESIC_STEP_RAD
 from ..geometry import Box, GridSpec
@@ -50,6 +51,11 @@ from .verify import PROJECTION_TOLERANCE, VERIFY_TOLERANCE, Projection, densify,
 
 DEFAULT_TIME_LIMIT_S = 60.0
 """Default time limit of ``plan``, seconds (the paper's benchmark used 300 s)."""
+VERIFY_RESERVE_FRACTION = 0.2
+"""With ``answer_within_limit``, the share of the limit the search leaves for verifying its
+path (densification and exact checks cost a few ms per waypoint)."""
+POST_MARGIN_S = 0.01
+"""With a deadline, the time kept after shortcutting for the time parameterisation, seconds."""
 
 
 @dataclass
@@ -138,8 +144,9 @@ class SearchContext:
         checker: Coal checker of this scene and condition.
         project: ``project(q) -> (q_projected, converged)`` with the planner's settings.
         rng: the query's random generator (seeded).
-        deadline_s: ``time.perf_counter()`` value at which the time limit expires.
+        deadline_s: ``time.perf_counter()`` value at which the search must stop.
         stats: counters the search updates.
+        cancelled: set by another thread to stop the search (``Planner.cancel``).
     """
 
     start: np.ndarray
@@ -150,10 +157,11 @@ class SearchContext:
     rng: np.random.Generator
     deadline_s: float
     stats: SearchStats = field(default_factory=SearchStats)
+    cancelled: threading.Event = field(default_factory=threading.Event)
 
     def expired(self) -> bool:
-        """Whether the time limit has passed."""
-        return time.perf_counter() >= self.deadline_s
+        """Whether the time limit has passed or the plan was cancelled (``Planner.cancel``)."""
+        return time.perf_counter() >= self.deadline_s or self.cancelled.is_set()
 
 
 @dataclass(frozen=True)
@@ -200,23 +208,37 @@ class Planner(abc.ABC):
         self.acceleration_limits_rad_s2 = panda_acceleration_limits(self.robot.nq)
         self._checker_key: bytes | None = None
         self._checker: CollisionChecker | None = None
-        self.collision_map: tuple[np.ndarray, GridSpec] | None = None
+        self.collision_map: MapGeometry | None = None
         self.include_fixed_objects = True
+        self._cancelled = threading.Event()
+        self.setup_note = ""
+        """Set by ``prepare`` when the setup did not finish (e.g. a graph still being built)."""
 
-    def set_collision_map(self, occupancy: np.ndarray | None, grid: GridSpec | None = None,
+    def cancel(self) -> None:
+        """Stop the running ``plan`` (from another thread) at its next deadline poll: it returns
+        CANCELLED within about one edge check. Cleared when the next ``plan`` starts."""
+        self._cancelled.set()
+
+    def set_collision_map(self, occupancy: np.ndarray | MapGeometry | None, grid: GridSpec | None = None,
                           include_fixed_objects: bool = True) -> None:
         """Check collisions exactly against an occupancy grid too (e.g. a sensor map).
 
         Args:
-            occupancy: bool, shape ``grid.shape``, indexed ``[x, y, z]`` (None: no map).
+            occupancy: bool, shape ``grid.shape``, indexed ``[x, y, z]``; or the map already
+                built into obstacles (``collision.MapGeometry``, shared, never rebuilt here);
+                None: no map.
             grid: its layout, world frame (default: the scenario's model grid); any resolution.
             include_fixed_objects: also check the scenario's fixed objects (shelf or tables)
                 as exact boxes.
         """
-        grid = grid or self.scenario.grid
-        if occupancy is not None and tuple(np.shape(occupancy)) != grid.shape:
-            raise ValueError(f"collision map of shape {np.shape(occupancy)} does not match its grid {grid.shape}")
-        self.collision_map = None if occupancy is None else (np.asarray(occupancy, dtype=bool), grid)
+        if isinstance(occupancy, MapGeometry):
+            self.collision_map = occupancy
+        else:
+            grid = grid or self.scenario.grid
+            if occupancy is not None and tuple(np.shape(occupancy)) != grid.shape:
+                raise ValueError(f"collision map of shape {np.shape(occupancy)} does not match its grid {grid.shape}")
+            # built once here: every condition's checker shares it
+            self.collision_map = None if occupancy is None else MapGeometry.from_occupancy(occupancy, grid)
         self.include_fixed_objects = bool(include_fixed_objects)
         self._checker, self._checker_key = None, None
 
@@ -225,9 +247,8 @@ class Planner(abc.ABC):
         """The Coal checker of this scene for condition c (cached for the last c)."""
         key = np.asarray(condition, dtype=float).tobytes()
         if self._checker is None or key != self._checker_key:
-            occupancy, grid = self.collision_map if self.collision_map is not None else (None, None)
-            self._checker = self.scenario.collision_checker(condition, self.boxes, occupancy, grid,
-                                                            include_fixed=self.include_fixed_objects)
+            self._checker = self.scenario.collision_checker(condition, self.boxes, include_fixed=self.include_fixed_objects,
+                                                            map_geometry=self.collision_map)
             self._checker_key = key
         return self._checker
 
@@ -254,7 +275,7 @@ class Planner(abc.ABC):
         lo, hi = self.robot.lower_rad, self.robot.upper_rad
         if not self.robot.within_limits(q):
             j = int(np.argmax((q < lo - 1e-9) | (q > hi + 1e-9)))
-            return "limits", (f"{what} is outside the joint limits ({self.robot.joint_names[j]} = {q[j]:.4f} rad, "
+            return "limits", (f"{what} is outside the joint limits ({self.robot.joint_names[j]} = {q[j]:.6g} rad, "
                               f"limits [{lo[j]:.4f}, {hi[j]:.4f}])")
         residual = float(np.linalg.norm(self.constraint.value(q, condition)))
         if not residual <= self.options.verify_tolerance:
@@ -267,9 +288,11 @@ class Planner(abc.ABC):
         return None
 
     # ------------------------------------------------------------------------ subclass API
-    def prepare(self, condition: np.ndarray) -> None:
-        """Per-condition setup before a search (default: nothing). Called by ``plan`` outside
-        the time limit; callers may call it ahead of time."""
+    def prepare(self, condition: np.ndarray, deadline_s: float | None = None) -> None:
+        """Per-condition setup before a search (default: nothing). ``plan`` calls it outside the
+        time limit, or inside it with ``answer_within_limit`` (then it stops at ``deadline_s``,
+        a ``time.perf_counter()`` value, and says so in ``setup_note``); callers may call it
+        ahead of time."""
 
     @abc.abstractmethod
     def _search(self, context: SearchContext) -> SearchOutcome:
@@ -283,14 +306,20 @@ class Planner(abc.ABC):
         condition: np.ndarray | None = None,
         time_limit_s: float = DEFAULT_TIME_LIMIT_S,
         seed: int | None = 0,
+        answer_within_limit: bool = False,
     ) -> PlanResult:
         """Plan from ``start`` to ``goal`` on the manifold of ``condition`` (see the module docstring).
 
         Args:
             start, goal: shape (nq,), radians.
             condition: c, shape (l,); None for a scenario without a condition.
-            time_limit_s: wall-clock limit of the search, seconds (positive).
+            time_limit_s: wall-clock limit, seconds (positive): of the search (the benchmark
+                protocol: setup, verification, shortcutting and timing come on top), or with
+                ``answer_within_limit`` of the whole call (MoveIt's ``allowed_planning_time``):
+                setup counts, the search stops ``VERIFY_RESERVE_FRACTION`` of the limit early so
+                the exact verification always completes, and shortcutting gets what is left.
             seed: seed of every random generator (None: fresh entropy, not reproducible).
+            answer_within_limit: see ``time_limit_s``.
 
         Returns:
             A ``PlanResult``. Raises ValueError on malformed input.
@@ -303,7 +332,10 @@ class Planner(abc.ABC):
             raise ValueError(f"time_limit_s must be a positive number of seconds, got {time_limit_s!r}")
         if seed is not None and not (isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2**32):
             raise ValueError(f"seed must be an integer in [0, 2^32) or None, got {seed!r}")
-        deadline = t0 + float(time_limit_s)
+        self._cancelled.clear()
+        self.setup_note = ""
+        limit_end = t0 + float(time_limit_s)
+        deadline = limit_end - (VERIFY_RESERVE_FRACTION * float(time_limit_s) if answer_within_limit else 0.0)
         checker = self.checker_for(condition)
 
         def finish(status: PlanStatus, message: str, **fields) -> PlanResult:
@@ -321,11 +353,13 @@ class Planner(abc.ABC):
             torch.manual_seed(int(seed))
         rng = np.random.default_rng(seed)
         t_setup = time.perf_counter()
-        self.prepare(condition)
+        self.prepare(condition, deadline if answer_within_limit else None)
         setup_s = time.perf_counter() - t_setup
-        deadline += setup_s
+        if not answer_within_limit:
+            deadline += setup_s
+            limit_end += setup_s
         project_fn = self.projection_for(condition)
-        ctx = SearchContext(start, goal, condition, checker, project_fn, rng, deadline)
+        ctx = SearchContext(start, goal, condition, checker, project_fn, rng, deadline, cancelled=self._cancelled)
 
         t_search = time.perf_counter()
         outcome = self._search(ctx)
@@ -334,11 +368,16 @@ class Planner(abc.ABC):
         common = dict(setup_time_s=setup_s, search_time_s=search_s, iterations=st.iterations, replans=st.replans,
                       moved_waypoints=st.moved_waypoints, moves_succeeded=st.moves_succeeded,
                       tree_sizes=tuple(st.tree_sizes), fallback=st.fallback)
+        if self._cancelled.is_set():
+            return finish(PlanStatus.CANCELLED, "cancelled before a path was verified", check_time_s=st.check_time_s,
+                          **common)
         if outcome.path is None:
             status = PlanStatus.TIMED_OUT if ctx.expired() else PlanStatus.FAILED
             message = f"no path within {time_limit_s:g} s" if status is PlanStatus.TIMED_OUT else outcome.message
             if st.fallback and status is PlanStatus.TIMED_OUT:
                 message += f" (configuration-space fallback after {st.replans} replans)"
+            if self.setup_note:
+                message += f" ({self.setup_note})"
             return finish(status, message, check_time_s=st.check_time_s, **common)
 
         opts = self.options
@@ -346,16 +385,21 @@ class Planner(abc.ABC):
         raw = np.asarray(outcome.path, dtype=float)
         raw_length = path_length_rad(raw)
         verified = self._densify_and_verify(raw, start, goal, condition, checker, project_fn)
-        check_s = st.check_time_s + time.perf_counter() - t_check
+        verify_s = time.perf_counter() - t_check
+        check_s = st.check_time_s + verify_s
         if isinstance(verified, str):
             return finish(PlanStatus.INVALID_PATH, f"the search's path failed verification: {verified}",
                           check_time_s=check_s, raw_path_length_rad=raw_length, **common)
 
         t_post = time.perf_counter()
         path, note, attempts, accepted = verified, "", 0, 0
-        if opts.shortcut_attempts > 0:
+        # shortcutting ends in time for a second verification (no longer than the first: the
+        # shortened path is shorter) and the time parameterisation
+        reserve = verify_s + POST_MARGIN_S if answer_within_limit else 0.0
+        shortcut_end = min(limit_end - reserve, t_post + opts.shortcut_time_s)
+        if opts.shortcut_attempts > 0 and shortcut_end > t_post and not self._cancelled.is_set():
             short = shortcut_path(checker, project_fn, verified, rng, opts.shortcut_attempts,
-                                  min(deadline, t_post + opts.shortcut_time_s), opts.delta_rad, opts.lam)
+                                  shortcut_end, opts.delta_rad, opts.lam, cancelled=self._cancelled)
             attempts = short.attempts
             if short.accepted:
                 t_recheck = time.perf_counter()
@@ -369,6 +413,8 @@ class Planner(abc.ABC):
                     path, accepted = again, short.accepted
             if short.stopped_by_deadline:
                 note += f"; shortcutting stopped after {attempts} of {opts.shortcut_attempts} attempts (time)"
+        # repeated waypoints (start == goal gives two) are one point of the trajectory
+        path = path[np.r_[True, np.any(np.diff(path, axis=0) != 0.0, axis=1)]]
         trajectory = None
         if opts.time_parameterize:
             trajectory = time_parameterize(path, self.robot.velocity_limit_rad_s, self.acceleration_limits_rad_s2,
@@ -380,7 +426,7 @@ class Planner(abc.ABC):
                               check_time_s=check_s, raw_path_length_rad=raw_length, **common)
         post_s = time.perf_counter() - t_post
         length = path_length_rad(path)
-        message = (f"{outcome.message}; verified {len(path)} waypoints, {length:.2f} rad "
+        message = (f"{outcome.message}; verified {len(path)} waypoint{'s' if len(path) != 1 else ''}, {length:.2f} rad "
                    f"({accepted} of {attempts} shortcuts)" + note)
         return finish(PlanStatus.SOLVED, message, path=path, check_time_s=check_s, shortcut_time_s=post_s,
                       path_length_rad=length, raw_path_length_rad=raw_length, shortcuts=accepted,

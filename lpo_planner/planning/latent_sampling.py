@@ -34,7 +34,7 @@ class LatentSampling(CBiRRT2):
         self._c = torch.zeros(1, 0)
         self._buffer = np.zeros((0, scenario.robot.nq))
 
-    def prepare(self, condition: np.ndarray) -> None:
+    def prepare(self, condition: np.ndarray, deadline_s: float | None = None) -> None:
         # a fresh buffer per query: samples left from an earlier one would break determinism
         self._c = torch.as_tensor(np.asarray(condition, dtype=np.float32)).reshape(1, -1)
         self._buffer = np.zeros((0, self.robot.nq))

@@ -282,7 +282,7 @@ class LCBiRRT(Planner):
         self._latent_dim = models.cvae.latent_dim
         self._buffer = np.zeros((0, self._latent_dim))
 
-    def prepare(self, condition: np.ndarray) -> None:
+    def prepare(self, condition: np.ndarray, deadline_s: float | None = None) -> None:
         """Bind the networks to this scene and condition (grid features encoded once)."""
         key = np.asarray(condition, dtype=float).tobytes()
         if key != self._bound_key:

@@ -32,6 +32,8 @@ class PlanStatus(enum.Enum):
     broke the limits): never handed out, the message says why."""
     FAILED = "failed"
     """The search gave up before the time limit (e.g. an iteration limit)."""
+    CANCELLED = "cancelled"
+    """``Planner.cancel`` stopped the plan (e.g. the node is shutting down)."""
 
 
 @dataclass

@@ -22,6 +22,7 @@ time -21 / -28 / -25 % (orientation / closed chain / closed chain + level), shor
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 
@@ -63,6 +64,7 @@ def shortcut_path(
     delta_rad: float = GEODESIC_STEP_RAD,
     lam: float = GEODESIC_MAX_STEP_RATIO,
     probes: int = 3,
+    cancelled: threading.Event | None = None,
 ) -> ShortcutResult:
     """Shorten ``path`` by random geodesic shortcuts (see the module docstring).
 
@@ -75,6 +77,7 @@ def shortcut_path(
         deadline_s: ``time.perf_counter()`` value after which no new attempt starts.
         delta_rad, lam: the geodesic's step and jump ratio (as ``motion_valid``).
         probes: chord points projected and checked before a walk (0: none).
+        cancelled: when set (by another thread), no new attempt starts.
     """
     path = np.asarray(path, dtype=float)
     if path.ndim != 2:
@@ -85,7 +88,7 @@ def shortcut_path(
     for _ in range(attempts):
         if len(path) < 3:
             break
-        if deadline_s is not None and time.perf_counter() >= deadline_s:
+        if (deadline_s is not None and time.perf_counter() >= deadline_s) or (cancelled is not None and cancelled.is_set()):
             cut = True
             break
         done += 1

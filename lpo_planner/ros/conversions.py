@@ -28,10 +28,12 @@ from lpo_planner_msgs.msg import VoxelGrid
 
 from ..robot import configuration_from_names
 
-#: Largest grid accepted from a message, in cells (256^3 = 16.8 M cells: 16 MiB as uint8 on the
-#: wire, 16 MiB as a bool array here). Checked from the header fields before any allocation,
-#: so a corrupt or hostile size cannot exhaust memory. The planner's own grids are 32^3.
-MAX_VOXEL_CELLS = 256**3
+MAX_VOXEL_CELLS = 128**3
+"""Default largest map, in cells (2 MiB as uint8 on the wire). Checked from the header fields
+before any allocation; the node also refuses a larger serialised message before deserialising
+it. Installing any occupancy pattern of this size (snapshot, SDFs, network encodings and the
+exact collision octree) stays within the bounds of README's "Limits and guarantees"
+(``python -m lpo_planner.bench.map_install``). The planner's own grids are 32^3."""
 
 
 def voxel_grid_to_numpy(
@@ -43,7 +45,7 @@ def voxel_grid_to_numpy(
         msg: The message. ``data`` holds ``size_x * size_y * size_z`` cells, x fastest;
             0 is free, any value > 0 occupied.
         max_cells: Largest accepted ``size_x * size_y * size_z``, in cells; the default is
-            ``MAX_VOXEL_CELLS`` (256^3). Checked before anything is allocated.
+            ``MAX_VOXEL_CELLS`` (128^3). Checked before anything is allocated.
 
     Returns:
         ``(occupancy, origin_m, resolution_m)``: occupancy is a C-contiguous bool array of shape

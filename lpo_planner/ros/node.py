@@ -33,11 +33,13 @@ from pathlib import Path
 import numpy as np
 import rclpy
 import torch
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.exceptions import ParameterException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from trajectory_msgs.msg import JointTrajectory
@@ -50,8 +52,8 @@ from ..geometry import GridSpec
 from ..networks.bundle import VALIDITY_HEADS
 from ..planning.factory import DEFAULT_MODELS_ROOT
 from ..scenarios import SCENARIO_NAMES
-from ..service import SERVICE_PLANNERS, PlanningService, PlanOutcome, PlanRequest, ServiceConfig
-from ..world_map import MapSnapshot, build_snapshot
+from ..service import MAX_ECHO_CHARS, SERVICE_PLANNERS, PlanningService, PlanOutcome, PlanRequest, ServiceConfig, clip
+from ..world_map import MapSnapshot, build_snapshot, check_map_grid
 from .conversions import MAX_VOXEL_CELLS, path_to_joint_trajectory, point_cloud_to_points, voxel_grid_to_numpy
 from .markers import path_markers
 
@@ -71,6 +73,13 @@ def _int(description: str, lo: int, hi: int) -> ParameterDescriptor:
 def _text(description: str) -> ParameterDescriptor:
     return ParameterDescriptor(description=description)
 
+
+MESSAGE_OVERHEAD_BYTES = 65_536
+"""A map message may exceed its data by this much (header, frame id, fields) before it is refused."""
+CLOUD_BYTES_PER_POINT = 32
+"""A point cloud may carry up to ``max_map_cells`` points of this many bytes each."""
+IMPLICIT_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+"""Parameters every rclpy node has; a params file setting them is not warned about."""
 
 PARAMETERS = {
     "scenarios": (list(SCENARIO_NAMES), _text("scenarios served; their models load at start")),
@@ -126,7 +135,15 @@ class PlannerNode(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("lpo_planner", **node_kwargs)
         for name, (default, descriptor) in PARAMETERS.items():
-            self.declare_parameter(name, default, descriptor)
+            try:
+                self.declare_parameter(name, default, descriptor)
+            except ParameterException as exc:  # a wrong type or an out-of-range value
+                raise ValueError(f"parameter {name}: {exc}") from None
+        unknown = sorted(set(self._parameter_overrides) - set(PARAMETERS) - IMPLICIT_PARAMETERS)
+        if unknown:
+            self.get_logger().warning(f"ignoring unknown parameters {', '.join(unknown)} (known: {', '.join(PARAMETERS)})")
+        # every parameter is read here, once: a later change would be silently ignored, so refuse it
+        self.add_on_set_parameters_callback(self._refuse_parameter_change)
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
         if p["torch_threads"]:
             torch.set_num_threads(int(p["torch_threads"]))
@@ -153,21 +170,34 @@ class PlannerNode(Node):
         self._sequence = 0
         self._map_lock = threading.Lock()
         self.map_errors = 0
+        self._rejected_map = ""
+        """Why the latest map received was refused ("" when it was installed)."""
 
         map_group, plan_group = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
-        self.create_subscription(VoxelGrid, p["map_topic"], self._on_voxel_grid, LATCHED, callback_group=map_group)
+        # raw: a message's size is checked before rclpy deserialises it (and copies its data)
+        self.create_subscription(VoxelGrid, p["map_topic"], self._on_voxel_grid, LATCHED, callback_group=map_group,
+                                 raw=True)
         if p["pointcloud_topic"]:
             default = self.service.scenarios[config.default_scenario].grid
             res = float(p["pointcloud_resolution"]) or default.resolution_m
             cells = int(np.ceil(default.shape[0] * default.resolution_m / res - 1e-9))
             self.cloud_grid = GridSpec(default.origin_m, res, (cells, cells, cells))
             self.create_subscription(PointCloud2, p["pointcloud_topic"], self._on_point_cloud, 1,
-                                     callback_group=map_group)
+                                     callback_group=map_group, raw=True)
         self.trajectory_pub = self.create_publisher(JointTrajectory, p["trajectory_topic"], 10)
         self.marker_pub = self.create_publisher(MarkerArray, p["markers_topic"], LATCHED)
         self.create_service(PlanPath, p["service_name"], self._on_plan, callback_group=plan_group)
         self.get_logger().info(f"serving {self.resolve_service_name(p['service_name'])}; waiting for maps on "
                                f"{self.resolve_topic_name(p['map_topic'])}")
+
+    def _refuse_parameter_change(self, parameters) -> SetParametersResult:
+        names = ", ".join(p.name for p in parameters)
+        return SetParametersResult(successful=False, reason=(
+            f"lpo_planner reads its parameters at start-up only; restart the node to change {names}"))
+
+    def cancel_plans(self) -> None:
+        """Cancel the running plan (it answers FAILURE) and refuse new ones: for a shutdown."""
+        self.service.cancel()
 
     # --------------------------------------------------------------------------------- maps
     @property
@@ -177,12 +207,14 @@ class PlannerNode(Node):
 
     def _install(self, occupancy: np.ndarray, grid: GridSpec, frame_id: str, stamp_s: float, source: str) -> None:
         received = time.monotonic()
+        check_map_grid(grid)
         with self._map_lock:
             self._sequence += 1
             snapshot = build_snapshot(occupancy, grid, list(self.service.scenarios.values()), self._sequence,
                                       frame_id, stamp_s, received)
             snapshot = self.service.encode_snapshot(snapshot)  # the networks' grid features, once per map
             self._snapshot = snapshot  # one reference swap: a running plan keeps its own snapshot
+            self._rejected_map = ""
         self.get_logger().info(
             f"map {snapshot.sequence} from {source}: {grid.shape[0]}x{grid.shape[1]}x{grid.shape[2]} cells of "
             f"{grid.resolution_m * 100:.2f} cm, {snapshot.occupied_cells} occupied; snapshot ready in "
@@ -191,16 +223,26 @@ class PlannerNode(Node):
     def _check_frame(self, frame_id: str, what: str) -> str:
         frame = frame_id or self.frame_id
         if frame != self.frame_id:
-            raise ValueError(f"{what} is in frame {frame_id!r}, the planner plans in {self.frame_id!r} (no tf lookup)")
+            raise ValueError(f"{what} is in frame {clip(repr(frame_id))}, the planner plans in {self.frame_id!r} "
+                             "(no tf lookup)")
         return frame
 
     def _reject(self, what: str, exc: Exception) -> None:
         self.map_errors += 1
         kept = f"keeping map {self._snapshot.sequence}" if self._snapshot else "no map yet"
-        self.get_logger().error(f"rejected {what}: {exc} ({kept})")
+        self._rejected_map = clip(f"{what}: {exc}", 300)
+        self.get_logger().error(f"rejected {self._rejected_map} ({kept})")
 
-    def _on_voxel_grid(self, msg: VoxelGrid) -> None:
+    def _deserialize(self, raw: bytes, msg_type, limit_bytes: int):
+        """A raw message, refused before deserialisation when it is larger than ``limit_bytes``."""
+        if len(raw) > limit_bytes:
+            raise ValueError(f"message of {len(raw)} bytes exceeds the limit of {limit_bytes} bytes "
+                             f"(max_map_cells {self.max_map_cells} plus {MESSAGE_OVERHEAD_BYTES} bytes of header)")
+        return deserialize_message(raw, msg_type)
+
+    def _on_voxel_grid(self, raw: bytes) -> None:
         try:
+            msg = self._deserialize(raw, VoxelGrid, self.max_map_cells + MESSAGE_OVERHEAD_BYTES)
             frame = self._check_frame(msg.header.frame_id, "VoxelGrid")
             occupancy, origin, resolution = voxel_grid_to_numpy(msg, self.max_map_cells)
             grid = GridSpec(origin, resolution, occupancy.shape)
@@ -208,8 +250,9 @@ class PlannerNode(Node):
         except Exception as exc:  # noqa: BLE001 - a bad map never stops the node
             self._reject("VoxelGrid", exc)
 
-    def _on_point_cloud(self, msg: PointCloud2) -> None:
+    def _on_point_cloud(self, raw: bytes) -> None:
         try:
+            msg = self._deserialize(raw, PointCloud2, CLOUD_BYTES_PER_POINT * self.max_map_cells + MESSAGE_OVERHEAD_BYTES)
             frame = self._check_frame(msg.header.frame_id, "PointCloud2")
             points = point_cloud_to_points(msg, max_points=self.max_map_cells)
             grid = self.cloud_grid
@@ -241,10 +284,10 @@ class PlannerNode(Node):
                         list(request.goal.position), scenario=request.scenario, planner=planner,
                         condition=list(request.condition), lpo_interval=int(request.lpo_interval),
                         allowed_planning_time_s=float(request.allowed_planning_time), seed=int(request.seed)),
-            self._snapshot)
+            self._snapshot, self._rejected_map)
         self._fill(response, outcome)
         response.planning_time = time.perf_counter() - t0
-        line = (f"plan_path {outcome.scenario or scenario or '?'}/{outcome.planner or planner or '?'}: "
+        line = (f"plan_path {clip(outcome.scenario or scenario or '?')}/{clip(outcome.planner or planner or '?')}: "
                 f"{outcome.error_code.name} ({outcome.error_code.value}) in {response.planning_time:.3f} s: "
                 f"{outcome.message}")
         if not outcome.success:
@@ -284,8 +327,10 @@ class PlannerNode(Node):
             response.path_length = float(r.path_length_rad)
 
 
-SPIN_PERIOD_S = 0.5
+SPIN_PERIOD_S = 0.1
 """Longest wait of the node's executor between checks for a shutdown (SIGINT / SIGTERM)."""
+CANCEL_GRACE_S = 1.0
+"""After a stop request, how long the node keeps spinning so a cancelled plan's answer is sent."""
 
 
 def spin_until_shutdown(executor, ok: Callable[[], bool] = rclpy.ok) -> None:
@@ -330,10 +375,14 @@ def main(args: list[str] | None = None) -> int:
             # spin_once with a timeout rather than spin(): the loop sees a stop request within
             # SPIN_PERIOD_S (a blocked wait is not woken by a signal)
             spin_until_shutdown(executor, ok=lambda: rclpy.ok() and not stop.is_set())
+            # a running plan is cancelled and its answer sent while the transport is up
+            node.cancel_plans()
+            end = time.monotonic() + CANCEL_GRACE_S
+            spin_until_shutdown(executor, ok=lambda: rclpy.ok() and node.service.busy and time.monotonic() < end)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
-            executor.shutdown(timeout_sec=5.0)  # bounded: a callback still running does not hold the exit
+            executor.shutdown(timeout_sec=0.5)  # bounded: a callback still running does not hold the exit
         return 0
     finally:
         if node is not None:
