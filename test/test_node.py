@@ -375,6 +375,7 @@ def test_sigterm_stops_the_node_cleanly(fresh_node):
         assert client.wait_for_node(90), proc.log()
     finally:
         client.close()
+    t0 = time.monotonic()
     proc.process.send_signal(signal.SIGTERM)
     try:
         code = proc.process.wait(30)
@@ -382,7 +383,9 @@ def test_sigterm_stops_the_node_cleanly(fresh_node):
         proc.process.send_signal(signal.SIGUSR1)  # the node's faulthandler prints every thread's stack
         time.sleep(2)
         pytest.fail("the node did not exit within 30 s of SIGTERM; its log and stacks:\n" + proc.log())
-    assert code == 0, proc.log()
+    idle_exit_s = time.monotonic() - t0
+    print(f"idle exit {idle_exit_s:.2f} s after SIGTERM")
+    assert code == 0 and idle_exit_s < 2.0, proc.log()
 
 
 class _RacingExecutor:

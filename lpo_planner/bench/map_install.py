@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import resource
 import subprocess
@@ -49,6 +50,17 @@ def occupancy_pattern(pattern: str, n: int, seed: int = 0) -> np.ndarray:
     raise ValueError(f"unknown pattern {pattern!r}; known: {', '.join(PATTERNS)}")
 
 
+def cpu_name() -> str:
+    """The CPU's model name (Linux), else the machine type."""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.machine()
+
+
 def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -66,7 +78,7 @@ def run_case(pattern: str, n: int) -> dict:
     service = PlanningService(ServiceConfig())
     # the dual-arm workspace (1 m cube) at n cells per edge
     grid = GridSpec(np.array([0.0, -0.5, 0.5]), 1.0 / n, (n, n, n))
-    msg = numpy_to_voxel_grid(occupancy_pattern(pattern, n), grid.origin_m, grid.resolution_m)
+    msg = numpy_to_voxel_grid(occupancy_pattern(pattern, n), grid.origin_m, grid.resolution_m, max_cells=n**3)
     baseline = _peak_mb()
     t0 = time.perf_counter()
     occupancy, origin, resolution = voxel_grid_to_numpy(msg, max_cells=n**3)
@@ -88,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.case:
         print(json.dumps(run_case(args.case[0], int(args.case[1]))))
         return 0
-    print(f"map install, {platform.processor() or platform.machine()}, one fresh process per case")
+    print(f"map install, {cpu_name()}, {os.cpu_count()} cores, one fresh process per case")
     print(f"{'pattern':<13} {'cells':>9} {'occupied':>9} {'install s':>10} {'peak MB':>8}  collision model")
     for n in args.sizes:
         for pattern in args.patterns:

@@ -373,7 +373,7 @@ class Planner(abc.ABC):
                           **common)
         if outcome.path is None:
             status = PlanStatus.TIMED_OUT if ctx.expired() else PlanStatus.FAILED
-            message = f"no path within {time_limit_s:g} s" if status is PlanStatus.TIMED_OUT else outcome.message
+            message = f"no path within {time_limit_s:.3g} s" if status is PlanStatus.TIMED_OUT else outcome.message
             if st.fallback and status is PlanStatus.TIMED_OUT:
                 message += f" (configuration-space fallback after {st.replans} replans)"
             if self.setup_note:

@@ -90,6 +90,7 @@ def numpy_to_voxel_grid(
     resolution_m: float,
     frame_id: str = "world",
     stamp: Time | None = None,
+    max_cells: int = MAX_VOXEL_CELLS,
 ) -> VoxelGrid:
     """Build a ``VoxelGrid`` message from an occupancy array.
 
@@ -105,7 +106,7 @@ def numpy_to_voxel_grid(
         The message, ``data`` in the message's order (x fastest) with 1 for occupied cells.
 
     Raises:
-        ValueError: occupancy not 3-D, empty, over ``MAX_VOXEL_CELLS`` cells, or with negative
+        ValueError: occupancy not 3-D, empty, over ``max_cells`` cells, or with negative
             or NaN values; origin not 3 finite numbers; resolution not finite or <= 0.
     """
     occupancy = np.asarray(occupancy)
@@ -113,10 +114,10 @@ def numpy_to_voxel_grid(
         raise ValueError(f"occupancy must be a 3-D array, got shape {occupancy.shape}")
     if min(occupancy.shape) <= 0:
         raise ValueError(f"occupancy must have all sizes > 0, got shape {occupancy.shape}")
-    if occupancy.size > MAX_VOXEL_CELLS:
+    if occupancy.size > max_cells:
         raise ValueError(
             f"occupancy of shape {occupancy.shape} has {occupancy.size} cells, over the limit of "
-            f"{MAX_VOXEL_CELLS}"
+            f"{max_cells}"
         )
     if occupancy.dtype != np.bool_:
         if not np.issubdtype(occupancy.dtype, np.number):

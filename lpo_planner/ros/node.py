@@ -23,6 +23,7 @@ cleanly.
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import sys
 import threading
@@ -350,15 +351,34 @@ def spin_until_shutdown(executor, ok: Callable[[], bool] = rclpy.ok) -> None:
                 raise
 
 
-def main(args: list[str] | None = None) -> int:
-    """Console script ``lpo_planner_node``: run until SIGINT / SIGTERM; exit 2 when it cannot start."""
+def main(args: list[str] | None = None, fast_exit: bool = True) -> int:
+    """Console script ``lpo_planner_node``: run until SIGINT / SIGTERM; exit 2 when it cannot start.
+
+    With ``fast_exit`` the process ends right after the node, the executor and the ROS context
+    are shut down and the output flushed (``os._exit``): the interpreter's own teardown of torch,
+    Pinocchio, Coal and the DDS threads took another second, and nothing is left to release.
+    """
+    code = _run(args)
+    if fast_exit:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _run(args: list[str] | None) -> int:
     # kill -USR1 <pid> prints every thread's stack to stderr (for a node that seems stuck)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     # SIGINT / SIGTERM only ask the spin loop to stop; the context is shut down here, after the
     # executor and the node. rclpy's own handlers shut it down from the signal, racing the
     # executor's wait set: an RCLError (once in CI), and 5 of 31 demo runs ended in a
     # segmentation fault on the way out (0 of 28 since)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # noqa: BLE001 - e.g. a malformed --params-file
+        print(f"lpo_planner_node: cannot start: {str(exc).strip().splitlines()[0] if str(exc).strip() else exc!r}",
+              file=sys.stderr)
+        return 2
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
