@@ -25,3 +25,17 @@ def panda():
 @pytest.fixture(scope="session")
 def dual_panda():
     return load_dual_panda()
+
+
+@pytest.fixture(scope="module")
+def ros(tmp_path_factory):
+    """A ROS client context of its own per test module: a private domain id, loopback-only
+    discovery and log folder (``isolated_ros_environment``); yields the node's environment."""
+    import rclpy
+
+    from lpo_planner.ros.client import init_client_context, isolated_ros_environment
+
+    env = isolated_ros_environment(tmp_path_factory.mktemp("ros_log"))
+    init_client_context(env)
+    yield env
+    rclpy.shutdown()

@@ -12,7 +12,6 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 
 from lpo_planner.geometry import GridSpec
@@ -20,7 +19,7 @@ from lpo_planner.grid import voxelize_boxes
 from lpo_planner.problems import load_problem
 from lpo_planner.scene import make_problem
 from lpo_planner.ros.demo import CONFIG
-from lpo_planner.ros.client import NodeProcess, PlanClient, init_client_context, isolated_ros_environment
+from lpo_planner.ros.client import NodeProcess, PlanClient
 from lpo_planner.ros.conversions import joint_trajectory_to_arrays, numpy_to_voxel_grid
 from lpo_planner.scenarios import load_scenario
 from lpo_planner_msgs.srv import PlanPath
@@ -40,14 +39,6 @@ FINE = 4
 def fine_map(scenario, problem):
     grid = GridSpec(scenario.grid.origin_m, scenario.grid.resolution_m / FINE, (32 * FINE,) * 3)
     return voxelize_boxes(list(scenario.fixed_boxes) + list(problem.scene.boxes), grid), grid
-
-
-@pytest.fixture(scope="module")
-def ros(tmp_path_factory):
-    env = isolated_ros_environment(tmp_path_factory.mktemp("ros_log"))
-    init_client_context(env)
-    yield env
-    rclpy.shutdown()
 
 
 @pytest.fixture(scope="module")

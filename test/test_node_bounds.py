@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -19,7 +18,7 @@ from rcl_interfaces.srv import SetParameters
 from lpo_planner.geometry import GridSpec
 from lpo_planner.grid import voxelize_boxes
 from lpo_planner.problems import load_problem
-from lpo_planner.ros.client import NodeProcess, PlanClient, init_client_context, isolated_ros_environment
+from lpo_planner.ros.client import NodeProcess, PlanClient
 from lpo_planner.ros.conversions import numpy_to_voxel_grid
 from lpo_planner.scenarios import load_scenario
 from lpo_planner.scene import make_problem
@@ -28,14 +27,6 @@ from lpo_planner_msgs.srv import PlanPath
 R = PlanPath.Response
 NS = "bounds"
 SCENARIOS = ["panda_orientation", "panda_dual_orientation"]
-
-
-@pytest.fixture(scope="module")
-def ros(tmp_path_factory):
-    env = isolated_ros_environment(tmp_path_factory.mktemp("ros_log"))
-    init_client_context(env)
-    yield env
-    rclpy.shutdown()
 
 
 @pytest.fixture(scope="module")

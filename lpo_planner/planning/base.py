@@ -54,6 +54,9 @@ DEFAULT_TIME_LIMIT_S = 60.0
 VERIFY_RESERVE_FRACTION = 0.2
 """With ``answer_within_limit``, the share of the limit the search leaves for verifying its
 path (densification and exact checks cost a few ms per waypoint)."""
+MIN_VERIFY_RESERVE_S = 0.2
+"""The verification reserve is at least this (a 15 rad dual-arm path densifies to about 300
+waypoints, each projected and checked), but never more than half the limit, seconds."""
 POST_MARGIN_S = 0.01
 """With a deadline, the time kept after shortcutting for the time parameterisation, seconds."""
 
@@ -316,8 +319,9 @@ class Planner(abc.ABC):
             time_limit_s: wall-clock limit, seconds (positive): of the search (the benchmark
                 protocol: setup, verification, shortcutting and timing come on top), or with
                 ``answer_within_limit`` of the whole call (MoveIt's ``allowed_planning_time``):
-                setup counts, the search stops ``VERIFY_RESERVE_FRACTION`` of the limit early so
-                the exact verification always completes, and shortcutting gets what is left.
+                setup counts, the search stops early by ``VERIFY_RESERVE_FRACTION`` of the limit
+                (at least ``MIN_VERIFY_RESERVE_S``, at most half of it) so the exact verification
+                completes, and shortcutting gets what is left.
             seed: seed of every random generator (None: fresh entropy, not reproducible).
             answer_within_limit: see ``time_limit_s``.
 
@@ -335,7 +339,8 @@ class Planner(abc.ABC):
         self._cancelled.clear()
         self.setup_note = ""
         limit_end = t0 + float(time_limit_s)
-        deadline = limit_end - (VERIFY_RESERVE_FRACTION * float(time_limit_s) if answer_within_limit else 0.0)
+        reserve_s = min(max(VERIFY_RESERVE_FRACTION * float(time_limit_s), MIN_VERIFY_RESERVE_S), 0.5 * float(time_limit_s))
+        deadline = limit_end - (reserve_s if answer_within_limit else 0.0)
         checker = self.checker_for(condition)
 
         def finish(status: PlanStatus, message: str, **fields) -> PlanResult:

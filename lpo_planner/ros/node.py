@@ -3,7 +3,8 @@
 Topics and services (names are parameters; defaults relative to the node's namespace):
 
 - subscribes ``voxel_map`` (``lpo_planner_msgs/VoxelGrid``; reliable, transient local, depth 1,
-  so a map latched before the node started still arrives) and optionally ``pointcloud_topic``
+  so a map latched before the node started still arrives; received raw and deserialised only
+  when its size fits ``max_map_cells``) and optionally ``pointcloud_topic``
   (``sensor_msgs/PointCloud2`` of occupied points, voxelised at ``pointcloud_resolution`` over
   the default scenario's workspace). Each valid map becomes an immutable ``MapSnapshot``
   (resampled onto every scenario's 32^3 model grid, SDF computed, both encoded by the
@@ -15,9 +16,14 @@ Topics and services (names are parameters; defaults relative to the node's names
   (``trajectory_msgs/JointTrajectory``) and its end-effector path and held object on
   ``planned_path_markers`` (``visualization_msgs/MarkerArray``, for RViz).
 
-Models are loaded (and the networks warmed up) at start; a missing or mismatched model file
-makes the node exit with status 2 and a message naming the file. SIGINT and SIGTERM stop it
-cleanly.
+Models are loaded (and the networks warmed up) at start; a missing or mismatched model file, or
+a parameter of the wrong type or range, makes the node exit with status 2 and one line naming
+it. Parameters are read once: later changes are refused with a reason. SIGINT and SIGTERM cancel
+a running plan (its client gets FAILURE, "shutting down") and stop the node within a second.
+
+Bounded: map messages are size-checked before deserialisation (``max_map_cells``), a map's
+collision obstacles are built once when it is installed, and the service keeps one planner per
+(scenario, planner) and map (``lpo_planner.service``).
 """
 
 from __future__ import annotations
