@@ -21,9 +21,9 @@
     gamma: 0.8
     # MoveNodeZ steps (paper Algorithm 3)
     n_max: 10
-    # search budget of requests that say 0, s
+    # time limit of requests that say 0 (the whole answer), s
     default_planning_time: 10.0
-    # largest search budget a request may ask for, s
+    # largest time limit a request may ask for, s
     max_planning_time: 120.0
     # factor on the Panda's joint velocity limits
     velocity_scaling: 1.0

@@ -104,8 +104,8 @@ class ServiceConfig:
         default_planner: used when a request leaves ``planner`` empty.
         lpo_interval: LPO on every lpo_interval-th REACHED event when a request says 0 (>= 1).
         gamma: MoveNodeZ step (paper Algorithm 3; 0.8). n_max: MoveNodeZ steps (10).
-        default_planning_time_s: search budget when a request says 0, seconds.
-        max_planning_time_s: largest budget a request may ask for, seconds.
+        default_planning_time_s: time limit of the whole answer when a request says 0, seconds.
+        max_planning_time_s: largest time limit a request may ask for, seconds.
         velocity_scaling, acceleration_scaling: factors in (0, 1] on the Panda's limits.
         map_timeout_s: a map older than this (since it arrived) is stale; 0: never stale.
         include_fixed_objects: check the scenario's fixed objects (shelf / tables) exactly too.
