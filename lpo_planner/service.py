@@ -39,7 +39,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .collision import MapGeometry
 from .networks.bundle import VALIDITY_HEADS, ScenarioModels, load_models
 from .planning import PLANNERS, PlanResult, PlanStatus, make_planner
 from .planning.base import Planner
@@ -383,10 +382,9 @@ class PlanningService:
                     extra.update(occupancy=view.occupancy, sdf=view.sdf, grid_features=view.features)
                     options.update(gamma=cfg.gamma, n_max=int(cfg.n_max))
             planner = make_planner(name, scenario, (), **options, **extra)
-            geometry = snapshot.collision_geometry
-            if geometry is None:  # a snapshot built without its obstacles: build them once, here
-                geometry = MapGeometry.from_occupancy(snapshot.occupancy, snapshot.grid)
-            planner.set_collision_map(geometry, include_fixed_objects=cfg.include_fixed_objects)
+            if snapshot.collision_geometry is None:
+                raise ValueError("the map snapshot has no collision obstacles (build it with world_map.build_snapshot)")
+            planner.set_collision_map(snapshot.collision_geometry, include_fixed_objects=cfg.include_fixed_objects)
             self._cache[key] = planner
         if name == "lcbirrt_lpo" and planner.options.interval != interval:
             planner.options = dataclasses.replace(planner.options, interval=interval)

@@ -149,9 +149,9 @@ class MapSnapshot:
 
 def build_snapshot(occupancy: np.ndarray, grid: GridSpec, scenarios: Sequence[Scenario], sequence: int = 1,
                    frame_id: str = "world", stamp_s: float = 0.0,
-                   received_monotonic_s: float | None = None, collision: bool = True) -> MapSnapshot:
-    """Resample a map onto every scenario's model grid, compute each SDF and (with ``collision``)
-    build the map's exact collision obstacles (``collision.MapGeometry``), so no request builds them.
+                   received_monotonic_s: float | None = None) -> MapSnapshot:
+    """Resample a map onto every scenario's model grid, compute each SDF and build the map's
+    exact collision obstacles (``collision.MapGeometry``), so no request builds them.
 
     Args:
         occupancy: bool, shape ``grid.shape``.
@@ -173,4 +173,4 @@ def build_snapshot(occupancy: np.ndarray, grid: GridSpec, scenarios: Sequence[Sc
         views[s.name] = ScenarioView(model, SignedDistanceField.from_occupancy(model, s.grid))
     return MapSnapshot(sequence, frame_id, float(stamp_s), received, occ, grid, views,
                        build_time_s=time.perf_counter() - t0,
-                       collision_geometry=MapGeometry.from_occupancy(occ, grid) if collision else None)
+                       collision_geometry=MapGeometry.from_occupancy(occ, grid))

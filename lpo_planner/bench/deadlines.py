@@ -11,7 +11,6 @@ came later than limit + 0.1 s.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import tempfile
 import time
@@ -24,7 +23,7 @@ from ..grid import voxelize_boxes
 from ..problems import load_problem, load_problem_set
 from ..scenarios import load_scenario
 from ..service import SERVICE_PLANNERS
-from .map_install import cpu_name
+from .timing import machine_description
 
 LATE_S = 0.1
 """An answer later than limit + this is counted as late."""
@@ -59,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         # boxes by up to a cell, enough to put committed starts and goals in collision
         grid = GridSpec(s.grid.origin_m, s.grid.resolution_m / 4, (128, 128, 128))
         print(f"deadlines, {s.name}, the first {args.problems} committed problems whose endpoints are free in "
-              f"the 128^3 map, {cpu_name()}, {os.cpu_count()} cores, round trip client-side")
+              f"the 128^3 map, {machine_description()}, round trip client-side")
         used, skipped = 0, []
         for k in range(len(load_problem_set(s.name))):
             if used == args.problems:

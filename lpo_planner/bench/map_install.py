@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import resource
 import subprocess
 import sys
 import time
 
 import numpy as np
+
+from .timing import machine_description
 
 PATTERNS = ("random", "checkerboard", "sensor")
 SIZES = (64, 128, 256)
@@ -48,17 +48,6 @@ def occupancy_pattern(pattern: str, n: int, seed: int = 0) -> np.ndarray:
             occ |= box & ~inner
         return occ
     raise ValueError(f"unknown pattern {pattern!r}; known: {', '.join(PATTERNS)}")
-
-
-def cpu_name() -> str:
-    """The CPU's model name (Linux), else the machine type."""
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.machine()
 
 
 def _peak_mb() -> float:
@@ -100,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.case:
         print(json.dumps(run_case(args.case[0], int(args.case[1]))))
         return 0
-    print(f"map install, {cpu_name()}, {os.cpu_count()} cores, one fresh process per case")
+    print(f"map install, {machine_description()}, one fresh process per case")
     print(f"{'pattern':<13} {'cells':>9} {'occupied':>9} {'install s':>10} {'peak MB':>8}  collision model")
     for n in args.sizes:
         for pattern in args.patterns:

@@ -60,7 +60,7 @@ from ..networks.bundle import VALIDITY_HEADS
 from ..planning.factory import DEFAULT_MODELS_ROOT
 from ..scenarios import SCENARIO_NAMES
 from ..service import MAX_ECHO_CHARS, SERVICE_PLANNERS, PlanningService, PlanOutcome, PlanRequest, ServiceConfig, clip
-from ..world_map import MapSnapshot, build_snapshot, check_map_grid
+from ..world_map import MapSnapshot, build_snapshot
 from .conversions import MAX_VOXEL_CELLS, path_to_joint_trajectory, point_cloud_to_points, voxel_grid_to_numpy
 from .markers import path_markers
 
@@ -214,7 +214,6 @@ class PlannerNode(Node):
 
     def _install(self, occupancy: np.ndarray, grid: GridSpec, frame_id: str, stamp_s: float, source: str) -> None:
         received = time.monotonic()
-        check_map_grid(grid)
         with self._map_lock:
             self._sequence += 1
             snapshot = build_snapshot(occupancy, grid, list(self.service.scenarios.values()), self._sequence,
@@ -263,8 +262,9 @@ class PlannerNode(Node):
             frame = self._check_frame(msg.header.frame_id, "PointCloud2")
             points = point_cloud_to_points(msg, max_points=self.max_map_cells)
             grid = self.cloud_grid
-            idx = np.floor(grid.world_to_index(points)).astype(np.int64)
-            idx = idx[np.all((idx >= 0) & (idx < grid.shape_array), axis=1)]
+            cells = np.floor(grid.world_to_index(points))
+            # kept in float until inside the grid: far or non-finite points cannot overflow the cast
+            idx = cells[np.all((cells >= 0) & (cells < grid.shape_array), axis=1)].astype(np.int64)
             occupancy = np.zeros(grid.shape, dtype=bool)
             occupancy[idx[:, 0], idx[:, 1], idx[:, 2]] = True
             self._install(occupancy, grid, frame, msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
