@@ -19,7 +19,7 @@ demo: setup
 
 # Regenerate every scenario's data set (into data/, not committed) and train its models into
 # models/<scenario>/ from scratch, with the sizes and schedules of the shipped models (their
-# model cards record them). Long: about 4 h 40 min on 2 cores (README, Shipped models); measured end to
+# model cards record them). Long: about 4 h 40 min on 2 cores (docs/models.md); measured end to
 # end per scenario: SCENARIOS=panda_orientation 39-44 min (twice), panda_dual 1 h 53 min,
 # panda_dual_orientation 2 h 6.5 min.
 SCENARIOS := panda_orientation panda_dual panda_dual_orientation

@@ -11,7 +11,7 @@ For a configuration q the features are, in this order (F = 12 (J - 1) + S column
 A ``sphere_input`` validity head (``networks.scene_nets``) takes them at the Newton iterate it
 already sees, so it need not infer from a learned voxel code where the robot meets the scene.
 On the dual arm that is what lifts held-out accuracy from 76.4 / 78.9 % to 90.1 / 90.3 % (the
-shipped ``validity_geometry.pt`` heads; README, Shipped models).
+shipped ``validity_geometry.pt`` heads; docs/models.md).
 
 The planner asks one row at a time (a latent tree's extension) or a sampling batch of ~1,000;
 both paths are numpy: one Pinocchio forward pass per row and scipy's trilinear lookup below

@@ -9,7 +9,7 @@ Both are scene-batched: ``encode`` runs once per grid, ``head`` on many (z, c) p
 
 With ``decoded_input`` (the shipped default) the head also sees the decoded configuration
 D(z, c), scaled to [-1, 1]: the network is then a function of z as the paper's, but it need not
-re-learn the decoder, which measurably helps (README, Shipped models). Such a head needs its
+re-learn the decoder, which measurably helps (docs/models.md). Such a head needs its
 scenario's CVAE: ``attach_cvae`` (``bundle.load_models`` does it); the CVAE is not part of the
 head's weights, and gradients with respect to z flow through the decoder.
 
@@ -24,8 +24,8 @@ With ``sphere_input`` F > 0 (validity heads with ``newton_steps`` only; our addi
 also sees the scene as explicit geometry at that iterate: its joint poses and the clearance of
 each envelope sphere in the scene's SDF (``sphere_features``, F columns, standardised by the
 training set's mean and spread, kept as buffers). On the dual arm this lifts held-out accuracy
-from 76.4 / 78.9 % to 90.1 / 90.3 % (the shipped ``validity_geometry.pt``; README, Shipped
-models). It needs the scenario (``attach_envelope``) and, when not precomputed, the scene's SDF.
+from 76.4 / 78.9 % to 90.1 / 90.3 % (the shipped ``validity_geometry.pt``;
+docs/models.md). It needs the scenario (``attach_envelope``) and, when not precomputed, the scene's SDF.
 
 With ``envelope_input`` (distance heads only; our addition) the head also takes the clearance
 of D(z, c)'s envelope spheres in the scene's SDF (the label's formula, evaluated at the decode

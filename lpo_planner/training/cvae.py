@@ -7,7 +7,7 @@ w * (mean r(D(z_post, c), c) + mean r(D(z_prior, c), c)), r the squared constrai
 ``manifold_loss.ManifoldResidual`` (in validation too). With ``cycle_weight`` u > 0 it also has
 u * mean ||mu_E(D(z, c), c) - z||^2 over z ~ N(0, I): prior draws must decode to configurations
 the encoder maps back to them. Meant against the residual's gathering of the prior decodes in a
-small part of the manifold, it does not stop it on the closed chain (README, Shipped models). With
+small part of the manifold, it does not stop it on the closed chain (docs/models.md). With
 ``mmd_weight`` m > 0 it also has m * MMD^2 between the batch's posterior samples and as many
 z ~ N(0, I) (inverse multiquadratic kernel C / (C + ||x - y||^2), C = 2 dim z; the WAE-MMD
 penalty of Tolstikhin et al. 2018): the aggregate posterior must cover the prior, so that the
@@ -69,10 +69,10 @@ class CVAEConfig:
     """Weight of a per-direction moment term on the batch's posterior samples, sum over directions
     of mean^2 + (variance - 1)^2 (our addition, 0: off). The MMD kernel is too wide to see one
     direction of 13 collapsed to a point, which the residual CVAEs use to tell data from prior
-    draws (README, Shipped models)."""
+    draws (docs/models.md)."""
     latent_dim: int | None = None
     """Size of z; None: the scenario's n - l (the paper's). Larger sizes reconstruct the
-    closed chain better (README, Shipped models)."""
+    closed chain better (docs/models.md)."""
 
 
 @dataclass
