@@ -7,6 +7,7 @@ Subcommands:
                  tables, plots)
     demo         start the ROS node, publish held-out scenes, plan, check and draw the plans
     plan         plan one committed benchmark problem and print what happened
+    make-tier    generate (or continue) the hard or foreign benchmark tier
     generate     write a scenario's data set (manifold set, scenes, distance-label inputs)
     publish-map  latch a committed scene's VoxelGrid for the node (a stand-in sensor pipeline)
     service-call print the exact ros2 service call for a committed problem
@@ -81,6 +82,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         models_root=Path(args.models) if args.models else None,
         progress=not args.no_progress,
         resume=args.resume,
+        tiers=tuple(args.tier),
     )
     result = run_benchmark(config)
     machine = machine_description()
@@ -156,6 +158,18 @@ def cmd_make_problems(args: argparse.Namespace) -> int:
             f"{int((ps.replaced >= 0).sum())} replaced seeds"
         )
         load_problem_set(name)
+    return 0
+
+
+def cmd_make_tier(args: argparse.Namespace) -> int:
+    import torch
+
+    from lpo_planner.bench.tier_generation import generate_tier
+
+    torch.set_num_threads(1)
+    for name in args.scenario:
+        kept = generate_tier(name, args.tier, args.n, Path(args.models) if args.models else None)
+        print(f"{name} {args.tier}: {kept} problems")
     return 0
 
 
@@ -565,6 +579,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--time-limit", type=float, default=None, help="seconds per run (default 60; --quick 5)"
     )
     p.add_argument("--seeds", type=int, default=1, help="seeds per problem (default 1)")
+    p.add_argument(
+        "--tier",
+        nargs="+",
+        default=["standard"],
+        choices=("standard", "hard", "foreign"),
+        help="problem tiers (default standard; hard: narrow passages; foreign: unseen scenes)",
+    )
     p.add_argument("--out", default="bench_results", help="output folder (default bench_results/)")
     p.add_argument("--quick", action="store_true", help="10 problems per scenario, 5 s limit")
     p.add_argument(
@@ -585,6 +606,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", nargs="+", default=list(SCENARIO_NAMES))
     p.add_argument("--n", type=int, default=100, help="problems per scenario (default 100)")
     p.set_defaults(func=cmd_make_problems)
+    p = sub.add_parser(
+        "make-tier",
+        help="generate (or continue) the hard or foreign tier: screened, solvable problems",
+    )
+    p.add_argument("--scenario", nargs="+", default=list(SCENARIO_NAMES))
+    p.add_argument("--tier", required=True, choices=("hard", "foreign"))
+    p.add_argument("--n", type=int, default=50, help="problems per scenario (default 50)")
+    p.add_argument("--models", default=None, help="models root (default: the shipped models/)")
+    p.set_defaults(func=cmd_make_tier)
     p = sub.add_parser(
         "check-problems",
         help="check that committed problems are solvable; replace those none solves",

@@ -81,3 +81,42 @@ def test_the_finite_difference_timing_is_not_jerk_limited():
         s.robot.acceleration_limit_rad_s2,
     )
     assert tr.jerk_limits_rad_s3 is None and tr.check_limits()
+
+
+def test_where_the_repair_cannot_converge_the_trajectory_stops_at_every_waypoint():
+    """A verify that refuses every smooth sample off the waypoints: ``smooth`` gives up its
+    repair and returns the stop-and-go trajectory, which runs along the straight segments
+    between the waypoints and keeps every limit."""
+    from lpo_planner.planning.smoothing import smooth
+
+    s = load_scenario("panda_dual")
+    p = load_problem(s, 1)
+    result = make_planner("cbirrt2", s, p.scene.boxes, jerk_limited=False).plan(
+        p.start, p.goal, p.condition, time_limit_s=20.0, seed=0
+    )
+    assert result.success, result.message
+    timed = result.trajectory
+    waypoints = timed.positions
+
+    def on_a_segment(q: np.ndarray) -> bool:
+        for a, b in zip(waypoints[:-1], waypoints[1:]):
+            d = b - a
+            t = np.clip(np.dot(q - a, d) / max(np.dot(d, d), 1e-18), 0.0, 1.0)
+            if np.linalg.norm(a + t * d - q) < 1e-9:
+                return True
+        return False
+
+    def refuse_off_segment(samples: np.ndarray) -> int | None:
+        return next((k for k, q in enumerate(samples) if not on_a_segment(q)), None)
+
+    robot = s.robot
+    out = smooth(
+        timed, robot.jerk_limit_rad_s3, refuse_off_segment, robot.lower_rad, robot.upper_rad
+    )
+    assert out.trajectory is not None and "a stop at every waypoint" in out.message
+    times, q, v, a, j = sample(out.trajectory, 1e-3)
+    assert np.all(np.abs(v) <= robot.velocity_limit_rad_s * (1 + 1e-6))
+    assert np.all(np.abs(a) <= robot.acceleration_limit_rad_s2 * (1 + 1e-6))
+    assert np.all(np.abs(j) <= robot.jerk_limit_rad_s3 * (1 + 1e-6))
+    assert np.allclose(out.trajectory.velocities, 0.0)
+    assert refuse_off_segment(q[:: max(1, len(q) // 400)]) is None

@@ -47,7 +47,11 @@ class RowComparison:
 
 
 def _keyed(records: Sequence[RunRecord]) -> dict[tuple[str, str, int, int], RunRecord]:
-    return {(r.scenario, r.planner, r.problem, r.seed): r for r in records}
+    """Runs by (table, row, problem, seed); the table is the scenario, with its tier beyond the
+    standard one (``report.cell_name``)."""
+    from lpo_planner.bench.report import cell_name
+
+    return {(cell_name(r.scenario, r.tier), r.planner, r.problem, r.seed): r for r in records}
 
 
 def compare_runs(

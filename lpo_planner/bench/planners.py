@@ -109,6 +109,8 @@ class BenchConfig:
         progress: show a tqdm progress bar.
         resume: keep the runs already in ``out_dir/runs.csv`` and run only the missing ones
             (False: start a new ``runs.csv``).
+        tiers: problem tiers (``scenarios.tiers.TIERS``): the standard set, the hard and the
+            foreign tier; all rows of a problem run together, tier by tier.
     """
 
     scenarios: Sequence[str] = SCENARIO_NAMES
@@ -120,8 +122,15 @@ class BenchConfig:
     models_root: Path | None = None
     progress: bool = True
     resume: bool = False
+    tiers: Sequence[str] = ("standard",)
 
     def __post_init__(self) -> None:
+        from lpo_planner.scenarios.tiers import check_tier
+
+        if not self.tiers:
+            raise ValueError("tiers must name at least one tier")
+        for tier in self.tiers:
+            check_tier(tier)
         if self.problems < 1 or self.seeds < 1:
             raise ValueError(
                 f"problems and seeds must be >= 1, got {self.problems} and {self.seeds}"
@@ -160,14 +169,33 @@ class RunRecord:
     tree_goal: int = 0
     wall_time_s: float = 0.0
     message: str = ""
+    tier: str = "standard"
+    fallback: int = 0
+    lazy_check_time_s: float = 0.0
+    collision_time_s: float = 0.0
+    collision_checks: int = 0
+    projection_time_s: float = 0.0
+    projections: int = 0
+    network_time_s: float = 0.0
+    network_queries: int = 0
+    latent_edges: int = 0
+    q_edges: int = 0
 
     @property
     def success(self) -> bool:
         return self.status == "solved"
 
+    @property
+    def search_phase_s(self) -> float:
+        """Search plus its lazy path checks (the time the time split divides), seconds."""
+        return self.search_time_s + self.lazy_check_time_s
+
 
 CSV_COLUMNS = tuple(f.name for f in dataclasses.fields(RunRecord))
 """Columns of ``runs.csv``, in order."""
+PROFILE_COLUMNS = CSV_COLUMNS[CSV_COLUMNS.index("tier") :]
+"""Columns added with the tiers and the time split: a ``runs.csv`` written before them reads
+with their defaults."""
 
 
 @dataclass
@@ -199,7 +227,8 @@ def read_runs(path: Path) -> list[RunRecord]:
     cast = {"int": int, "float": float, "str": str}
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
-        if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
+        columns = tuple(reader.fieldnames or ())
+        if columns not in (CSV_COLUMNS, CSV_COLUMNS[: -len(PROFILE_COLUMNS)]):
             raise ValueError(
                 f"{path}: columns {reader.fieldnames} are not a benchmark's "
                 f"({', '.join(CSV_COLUMNS)})"
@@ -208,7 +237,7 @@ def read_runs(path: Path) -> list[RunRecord]:
 
 
 def _record(
-    scenario: str, index: int, row: PlannerRow, seed: int, result, wall_s: float
+    scenario: str, index: int, row: PlannerRow, seed: int, result, wall_s: float, tier: str
 ) -> RunRecord:
     """A CSV row from a ``PlanResult``."""
     trees = tuple(result.tree_sizes) + (0, 0)
@@ -218,20 +247,23 @@ def _record(
         row.label,
         seed,
         result.status.value,
-        result.planning_time_s,
-        result.search_time_s,
-        result.check_time_s,
-        result.shortcut_time_s,
-        result.setup_time_s,
-        result.path_length_rad if result.success else 0.0,
-        result.iterations,
-        result.replans,
-        result.moved_waypoints,
-        result.moves_succeeded,
-        int(trees[0]),
-        int(trees[1]),
-        wall_s,
-        result.message.replace("\n", " ")[:300],
+        planning_time_s=result.planning_time_s,
+        search_time_s=result.search_time_s,
+        check_time_s=result.check_time_s,
+        shortcut_time_s=result.shortcut_time_s,
+        setup_time_s=result.setup_time_s,
+        path_length_rad=result.path_length_rad if result.success else 0.0,
+        iterations=result.iterations,
+        replans=result.replans,
+        moved_waypoints=result.moved_waypoints,
+        moves_succeeded=result.moves_succeeded,
+        tree_start=int(trees[0]),
+        tree_goal=int(trees[1]),
+        wall_time_s=wall_s,
+        message=result.message.replace("\n", " ")[:300],
+        tier=tier,
+        fallback=int(result.fallback),
+        **dataclasses.asdict(result.profile),
     )
 
 
@@ -244,27 +276,31 @@ def run_benchmark(config: BenchConfig) -> BenchResult:
     from lpo_planner.planning.factory import planner_for_problem
     from lpo_planner.scenarios.definitions import load_scenario
     from lpo_planner.scenarios.problems import load_problem, load_problem_set
+    from lpo_planner.scenarios.tiers import tier_scenario
 
     rows = select_rows(config.rows)
     out = Path(config.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     result = BenchResult(config, csv_path=out / "runs.csv")
-    sets = {name: load_problem_set(name) for name in config.scenarios}
-    counts = {name: min(config.problems, len(ps)) for name, ps in sets.items()}
+    cells = [(tier, name) for tier in config.tiers for name in config.scenarios]
+    sets = {(t, n): load_problem_set(n, tier=t) for t, n in cells}
+    counts = {cell: min(config.problems, len(ps)) for cell, ps in sets.items()}
     total = sum(counts.values()) * len(rows) * config.seeds
     resuming = config.resume and result.csv_path.exists()
     _check_time_limit(out / "bench_config.json", config.time_limit_s, resuming)
-    done: set[tuple[str, int, str, int]] = set()
+    done: set[tuple[str, str, int, str, int]] = set()
     if resuming:
         result.records = read_runs(result.csv_path)
-        done = {(r.scenario, r.problem, r.planner, r.seed) for r in result.records}
+        done = {(r.tier, r.scenario, r.problem, r.planner, r.seed) for r in result.records}
+
+    def missing(cell, index: int, row: PlannerRow) -> list[int]:
+        return [s for s in range(config.seeds) if (*cell, index, row.label, s) not in done]
+
     todo = sum(
-        1
-        for name in config.scenarios
-        for index in range(counts[name])
+        len(missing(cell, index, row))
+        for cell in cells
+        for index in range(counts[cell])
         for row in rows
-        for seed in range(config.seeds)
-        if (name, index, row.label, seed) not in done
     )
     with (
         open(result.csv_path, "a" if resuming else "w", newline="") as f,
@@ -273,23 +309,17 @@ def run_benchmark(config: BenchConfig) -> BenchResult:
         writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
         if not resuming:
             writer.writeheader()
-        for name in config.scenarios:
-            scenario = load_scenario(name)
-            for index in range(counts[name]):
-                if all(
-                    (name, index, row.label, seed) in done
-                    for row in rows
-                    for seed in range(config.seeds)
-                ):
+        for tier, name in cells:
+            scenario = tier_scenario(load_scenario(name), tier)
+            for index in range(counts[tier, name]):
+                if not any(missing((tier, name), index, row) for row in rows):
                     continue
-                problem = load_problem(scenario, index, sets[name])
+                problem = load_problem(scenario, index, sets[tier, name])
                 for row in rows:
-                    seeds = [
-                        s for s in range(config.seeds) if (name, index, row.label, s) not in done
-                    ]
+                    seeds = missing((tier, name), index, row)
                     if not seeds:
                         continue
-                    bar.set_description(f"{name} #{index} {row.label}")
+                    bar.set_description(f"{name} {tier} #{index} {row.label}")
                     try:
                         planner = planner_for_problem(
                             row.planner, scenario, problem, config.models_root, **dict(row.options)
@@ -300,7 +330,13 @@ def run_benchmark(config: BenchConfig) -> BenchResult:
                         t0 = time.perf_counter()
                         if planner is None:
                             rec = RunRecord(
-                                name, index, row.label, seed, "unavailable", message=why[:300]
+                                name,
+                                index,
+                                row.label,
+                                seed,
+                                "unavailable",
+                                message=why[:300],
+                                tier=tier,
                             )
                         else:
                             try:
@@ -312,7 +348,7 @@ def run_benchmark(config: BenchConfig) -> BenchResult:
                                     seed=seed,
                                 )
                                 rec = _record(
-                                    name, index, row, seed, plan, time.perf_counter() - t0
+                                    name, index, row, seed, plan, time.perf_counter() - t0, tier
                                 )
                             except Exception as exc:  # noqa: BLE001 (a benchmark of hours must not die on one run)
                                 rec = RunRecord(
@@ -323,6 +359,7 @@ def run_benchmark(config: BenchConfig) -> BenchResult:
                                     "error",
                                     wall_time_s=time.perf_counter() - t0,
                                     message=f"{type(exc).__name__}: {exc}"[:300],
+                                    tier=tier,
                                 )
                         result.records.append(rec)
                         writer.writerow(dataclasses.asdict(rec))

@@ -75,11 +75,24 @@ def summarize_row(label: str, records: Sequence[RunRecord]) -> RowSummary:
     )
 
 
+def cell_name(scenario: str, tier: str) -> str:
+    """The name of a (scenario, tier) table: the scenario, ``_<tier>`` beyond the standard."""
+    return scenario if tier == "standard" else f"{scenario}_{tier}"
+
+
+def cells(records: Sequence[RunRecord]) -> dict[str, list[RunRecord]]:
+    """The records per (scenario, tier) table (``cell_name``), in the order they first appear."""
+    out: dict[str, list[RunRecord]] = {}
+    for r in records:
+        out.setdefault(cell_name(r.scenario, r.tier), []).append(r)
+    return out
+
+
 def summarize(records: Sequence[RunRecord]) -> dict[str, list[RowSummary]]:
-    """Row summaries per scenario, rows in the order they first appear."""
+    """Row summaries per (scenario, tier) table (``cell_name``), rows in the order they first
+    appear."""
     out: dict[str, list[RowSummary]] = {}
-    for scenario in dict.fromkeys(r.scenario for r in records):
-        mine = [r for r in records if r.scenario == scenario]
+    for scenario, mine in cells(records).items():
         rows = [
             summarize_row(label, [r for r in mine if r.planner == label])
             for label in dict.fromkeys(r.planner for r in mine)
@@ -131,6 +144,68 @@ def ratio_table(records: Sequence[RunRecord]) -> str:
             ratio, n = common_ratio(records, label, ref) if label != ref else (float("nan"), 0)
             cells.append(f"{ratio:.2f} ({n})" if n else "")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+SPLIT_HEADER = (
+    "planner",
+    "search + lazy checks (s)",
+    "networks",
+    "projections",
+    "exact checks",
+    "other search",
+    "post-processing (s)",
+    "nodes",
+    "exact checks (n)",
+    "projections (n)",
+    "network batches",
+    "replans",
+    "LPO moves",
+    "fallback solutions",
+    "latent path edges",
+)
+"""Columns of the time split table."""
+
+
+def _share(part: float, whole: float) -> str:
+    return f"{part / whole:.0%}" if whole > 0 else ""
+
+
+def split_table(records: Sequence[RunRecord]) -> str:
+    """Where each row's time goes on one table's successful runs (means per run): the search and
+    its lazy checks split into network queries, projections, exact Coal checks and the rest
+    (shares of it), the post-processing (verification, shortcutting, timing), the counts, the
+    share of solutions the configuration-space fallback found, and the share of the found
+    paths' edges that came from latent steps (runs without the fallback)."""
+    lines = ["| " + " | ".join(SPLIT_HEADER) + " |", "|" + "---|" * len(SPLIT_HEADER)]
+    for label in dict.fromkeys(r.planner for r in records):
+        ok = [r for r in records if r.planner == label and r.success]
+        if not ok:
+            continue
+        search = _mean([r.search_phase_s for r in ok])
+        parts = [
+            _mean([getattr(r, f) for r in ok])
+            for f in ("network_time_s", "projection_time_s", "collision_time_s")
+        ]
+        own = [r for r in ok if not r.fallback]
+        latent = sum(r.latent_edges for r in own)
+        edges = latent + sum(r.q_edges for r in own)
+        cells_ = (
+            label,
+            _fmt(search),
+            *(_share(x, search) for x in parts),
+            _share(search - sum(parts), search),
+            _fmt(_mean([r.planning_time_s - r.search_phase_s for r in ok])),
+            _fmt(_mean([r.tree_start + r.tree_goal for r in ok]), 0),
+            _fmt(_mean([r.collision_checks for r in ok]), 0),
+            _fmt(_mean([r.projections for r in ok]), 0),
+            _fmt(_mean([r.network_queries for r in ok]), 0),
+            _fmt(_mean([r.replans for r in ok]), 1),
+            _fmt(_mean([r.moved_waypoints for r in ok]), 1),
+            f"{sum(r.fallback for r in ok)}/{len(ok)}",
+            _share(latent, edges),
+        )
+        lines.append("| " + " | ".join(cells_) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -238,12 +313,13 @@ def write_reports(result: BenchResult, machine: str, commit: str | None = None) 
     out = Path(cfg.out_dir)
     commit = commit or git_commit()
     written: list[Path] = []
+    by_cell = cells(result.records)
     for scenario, rows in summarize(result.records).items():
         md = out / f"{scenario}.md"
         md.write_text(
             f"# {scenario}\n\n"
             f"- machine: {machine}\n- commit: {commit}\n"
-            f"- problems: {cfg.problems} (committed set, from index 0), "
+            f"- problems: {cfg.problems} (committed set of the tier, from index 0), "
             f"seeds per problem: {cfg.seeds}, "
             f"time limit: {cfg.time_limit_s:g} s\n"
             "- times: planning = search + check + shortcut/timing, over successful runs; "
@@ -253,7 +329,9 @@ def write_reports(result: BenchResult, machine: str, commit: str | None = None) 
                 "\nRatios of mean planning times on the runs both rows solved "
                 "(runs in brackets):\n\n"
             )
-            + ratio_table([r for r in result.records if r.scenario == scenario])
+            + ratio_table(by_cell[scenario])
+            + "\nTime split and counts (means over successful runs):\n\n"
+            + split_table(by_cell[scenario])
         )
         png = out / f"{scenario}_time_split.png"
         plot_time_split(scenario, rows, png)

@@ -56,6 +56,7 @@ from lpo_planner.planning.base import (
 )
 from lpo_planner.planning.cbirrt2 import CONFIGURATION_STEP_RAD, CBiRRT2, CBiRRT2Options, Extend
 from lpo_planner.planning.geodesic import GeodesicResult, motion_valid
+from lpo_planner.planning.profile import TimedNetworks
 from lpo_planner.scenarios.definitions import Scenario
 from lpo_planner.world.sdf import SignedDistanceField
 from lpo_planner.world.voxelize import voxelize_boxes
@@ -158,13 +159,14 @@ class LatentTree:
         self.q = np.full((capacity, nq), np.nan)
         self.parent = np.full(capacity, -1)
         self.alive = np.zeros(capacity, dtype=bool)
+        self.latent = np.zeros(capacity, dtype=bool)  # added by a latent step (q decoded later)
         self.edges: list[np.ndarray | None] = []  # the checked geodesic waypoints parent -> node
         self.n = 0
         self.add(z_root, -1, q_root)
         self.edges[0] = q_root[None]  # the root: a checked "edge" of its own configuration
 
     def _grow(self) -> None:
-        for name in ("z", "u", "q", "parent", "alive"):
+        for name in ("z", "u", "q", "parent", "alive", "latent"):
             a = getattr(self, name)
             setattr(self, name, np.concatenate([a, np.full_like(a, np.nan if name == "q" else 0)]))
         self.parent[self.n :] = -1
@@ -183,6 +185,7 @@ class LatentTree:
         i = self.n
         self.z[i], self.u[i], self.parent[i], self.alive[i] = z, ndtr(z), parent, True
         self.q[i] = np.nan if q is None else q
+        self.latent[i] = q is None
         self.edges.append(edge)
         self.n += 1
         return i
@@ -219,6 +222,13 @@ class LatentTree:
             out.append(i)
             i = int(self.parent[i])
         return out[::-1]
+
+    def edge_origins(self, i: int) -> tuple[int, int]:
+        """(latent, configuration-space) edges on the path root -> i, by how each node was
+        added."""
+        chain = self.path_to(i)[1:]
+        latent = int(self.latent[chain].sum()) if chain else 0
+        return latent, len(chain) - latent
 
     def delete_branch(self, i: int) -> None:
         """Mark node i and all its descendants dead (DeleteBranch)."""
@@ -529,6 +539,23 @@ class LCBiRRT(Planner):
         )
 
     def _search(self, ctx: SearchContext) -> SearchOutcome:
+        """The search with its network queries timed (``profile.TimedNetworks``)."""
+        bound = self._bound
+        self._bound = TimedNetworks(bound, ctx.stats)
+        try:
+            return self._search_trees(ctx)
+        finally:
+            self._bound = bound
+
+    def _origins(self, ctx: SearchContext, ends) -> None:
+        """Count the found path's edges by origin (``SearchStats.latent_edges`` / ``q_edges``);
+        ``ends``: (tree, node) pairs whose root paths make up the path."""
+        for tree, i in ends:
+            latent, q = tree.edge_origins(i)
+            ctx.stats.latent_edges += latent
+            ctx.stats.q_edges += q
+
+    def _search_trees(self, ctx: SearchContext) -> SearchOutcome:
         o, rng, bound = self.options, ctx.rng, self._bound
         self._buffer = np.zeros((0, self._latent_dim))  # no samples left from an earlier query
         z_start, z_goal = bound.encode(np.stack([ctx.start, ctx.goal]))
@@ -575,6 +602,7 @@ class LCBiRRT(Planner):
                             and self._timed_check(other, j, lpo, ctx) is None
                         ):
                             path = _join(tree.dense_path(i_new), other.dense_path(j)[::-1])
+                            self._origins(ctx, ((tree, i_new), (other, j)))
                             start_side = tree is t_a if a_is_start else tree is t_b
                             return outcome(
                                 path if start_side else path[::-1],
@@ -595,6 +623,7 @@ class LCBiRRT(Planner):
                                 continue
                             head = _join(head, bridge)
                         path = _join(head, tail)
+                        self._origins(ctx, ((t_a, i_a), (t_b, i_b)))
                         return outcome(
                             path if a_is_start else path[::-1],
                             f"trees connected after {ctx.stats.iterations} iterations",

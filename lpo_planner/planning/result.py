@@ -9,7 +9,7 @@ message gives the reason.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -34,6 +34,39 @@ class PlanStatus(enum.Enum):
     """The search gave up before the time limit (e.g. an iteration limit)."""
     CANCELLED = "cancelled"
     """``Planner.cancel`` stopped the plan (e.g. the node is shutting down)."""
+
+
+@dataclass(frozen=True)
+class SearchProfile:
+    """Where the search's time went and what it did (``SearchStats``, filled by
+    ``planning.profile``'s timed checker, projection and networks): seconds and counts over the
+    search and its lazy path checks, post-processing excluded.
+
+    Attributes:
+        collision_time_s, collision_checks: exact Coal checks (configurations).
+        projection_time_s, projections: Newton projections onto the manifold.
+        network_time_s, network_queries: network batches (latent planners only).
+        latent_edges, q_edges: edges of the found path from latent steps and from
+            configuration-space steps (0 / 0 without a path).
+        lazy_check_time_s: of the search, the time in lazy path checks (the rest of
+            ``PlanResult.check_time_s`` is the final verification).
+    """
+
+    collision_time_s: float = 0.0
+    collision_checks: int = 0
+    projection_time_s: float = 0.0
+    projections: int = 0
+    network_time_s: float = 0.0
+    network_queries: int = 0
+    latent_edges: int = 0
+    q_edges: int = 0
+    lazy_check_time_s: float = 0.0
+
+    @classmethod
+    def of(cls, stats) -> SearchProfile:
+        """The profile fields of a ``SearchStats``."""
+        names = [f.name for f in fields(cls) if f.name != "lazy_check_time_s"]
+        return cls(**{n: getattr(stats, n) for n in names}, lazy_check_time_s=stats.check_time_s)
 
 
 @dataclass
@@ -71,6 +104,7 @@ class PlanResult:
         seed: the seed the call ran with.
         endpoint_issue: for START_INVALID / GOAL_INVALID, what is wrong: ``"limits"``,
             ``"constraint"`` or ``"collision"``; empty otherwise.
+        profile: the search's time split and counts (``SearchProfile``).
     """
 
     status: PlanStatus
@@ -95,6 +129,7 @@ class PlanResult:
     trajectory: TimedTrajectory | None = None
     seed: int | None = None
     endpoint_issue: str = ""
+    profile: SearchProfile = field(default_factory=SearchProfile)
 
     @property
     def success(self) -> bool:

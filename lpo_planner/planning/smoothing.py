@@ -9,7 +9,8 @@ through the timed waypoints and stretches time uniformly (t -> alpha t: velociti
 jerk stay within their limits at every sample. Between waypoints the quintic leaves the verified
 straight segments by a fraction of a millimetre, so the caller's ``verify`` checks the samples
 again (constraint, collision, joint limits); where one fails, knots are added on the verified
-segment there and the timing redone, and a trajectory that still fails is not returned.
+segment there and the timing redone. Where that repair does not converge within its budget,
+the trajectory stops at every waypoint, which keeps it on the verified segments.
 """
 
 from __future__ import annotations
@@ -30,6 +31,12 @@ MAX_REFINEMENTS = 16
 there, then, where that did not help, rest at that segment's ends."""
 LIMIT_BAND_RAD = 1e-6
 """A joint this close to a limit at a waypoint counts as on it, radians."""
+MAX_STRETCH = 20.0
+"""Past this stretch of the durations the repair stops (its rounds grow the samples to verify
+with the duration) and ``smooth`` stops at every waypoint instead."""
+BUDGET_S = 0.5
+"""Time the repair rounds may take per plan, seconds; then ``smooth`` stops at every
+waypoint instead."""
 SLACK = 1.001
 """Over-stretch, so that rounding does not leave a sample a hair above a limit."""
 
@@ -230,8 +237,11 @@ def smooth(
         verify_spacing_rad: the 1 kHz samples handed to ``verify`` are this far apart (largest
             joint change), the resolution at which the planner verified the waypoint path.
         deadline_s: ``time.perf_counter()`` after which no further repair round starts (the
-            answer's time limit); the result is then None.
+            answer's time limit); the result is then None. Past ``BUDGET_S`` of repair, a
+            stretch of ``MAX_STRETCH`` or ``MAX_REFINEMENTS`` rounds the trajectory stops at
+            every waypoint instead (``_stop_and_go``).
     """
+    budget_end = time.perf_counter() + BUDGET_S
     if len(trajectory.times_s) < 2:
         return SmoothingResult(trajectory, 1.0, "")
     ends = np.array([0, len(trajectory.times_s) - 1])
@@ -242,7 +252,11 @@ def smooth(
     for _ in range(MAX_REFINEMENTS + 1):
         if time.perf_counter() > deadline_s:
             return SmoothingResult(None, 1.0, "jerk limiting stopped at the time limit")
+        if time.perf_counter() > budget_end:
+            return _stop_and_go(trajectory, jerk_limits_rad_s3, f"{BUDGET_S:g} s of repair")
         alpha = stretch_for_limits(base, jerk_limits_rad_s3)
+        if alpha > MAX_STRETCH:
+            return _stop_and_go(trajectory, jerk_limits_rad_s3, f"a stretch of x{alpha:.1f}")
         candidate = _stretched(base, alpha, np.asarray(jerk_limits_rad_s3, dtype=float))
         times, q, _, _, _ = sample(candidate, SAMPLE_S)
         keep = _spaced(q, verify_spacing_rad)
@@ -260,6 +274,19 @@ def smooth(
         else:
             failed.add(segment)
             base = _refined(base, np.arange(segment - 2, segment + 3))
+    return _stop_and_go(trajectory, jerk_limits_rad_s3, f"{MAX_REFINEMENTS} repair rounds")
+
+
+def _stop_and_go(
+    trajectory: TimedTrajectory, jerk_limits_rad_s3: np.ndarray, after: str
+) -> SmoothingResult:
+    """Every joint at rest at every waypoint: each segment is then a rest-to-rest quintic along
+    the straight, verified segment, so nothing needs checking again; slow, but jerk-limited
+    wherever the repair of the smooth path did not succeed."""
+    rest = _at_rest(trajectory, np.ones(trajectory.positions.shape, dtype=bool))
+    alpha = stretch_for_limits(rest, jerk_limits_rad_s3)
     return SmoothingResult(
-        None, alpha, "jerk limiting refused: the smooth path leaves the verified corridor"
+        _stretched(rest, alpha, np.asarray(jerk_limits_rad_s3, dtype=float)),
+        alpha,
+        f"jerk-limited with a stop at every waypoint (durations x{alpha:.2f}), after {after}",
     )

@@ -73,11 +73,14 @@ ARRAY_FIELDS = tuple(f.name for f in dataclasses.fields(ProblemSet) if f.name !=
 """The arrays of a problem set file, in order."""
 
 
-def problem_set_path(scenario: str) -> Path:
-    """The file of a scenario's committed problem set."""
+def problem_set_path(scenario: str, tier: str = "standard") -> Path:
+    """The file of a scenario's committed problem set of ``tier`` (``tiers.TIERS``)."""
+    from lpo_planner.scenarios.tiers import check_tier
+
     if scenario not in SCENARIO_NAMES:
         raise ValueError(f"unknown scenario {scenario!r}; known: {', '.join(SCENARIO_NAMES)}")
-    return PROBLEM_SET_DIR / f"{scenario}.npz"
+    suffix = "" if check_tier(tier) == "standard" else f"_{tier}"
+    return PROBLEM_SET_DIR / f"{scenario}{suffix}.npz"
 
 
 def write_problem_set(
@@ -106,12 +109,13 @@ def write_problem_set(
         if progress is not None:
             progress(k + 1, n)
     path = path or problem_set_path(scenario.name)
-    ps = _problem_set_of(scenario.name, problems, replaced)
-    _save(ps, path)
+    ps = problem_set_of(scenario.name, problems, replaced)
+    save_problem_set(ps, path)
     return ps
 
 
-def _problem_set_of(name: str, problems: list[Problem], replaced: np.ndarray) -> ProblemSet:
+def problem_set_of(name: str, problems: list[Problem], replaced: np.ndarray) -> ProblemSet:
+    """The stored arrays of ``problems`` (boxes padded with size-0 slots to the largest count)."""
     n = len(problems)
     k_boxes = max(len(p.scene.boxes) for p in problems)
     centres = np.zeros((n, k_boxes, 3))
@@ -132,7 +136,8 @@ def _problem_set_of(name: str, problems: list[Problem], replaced: np.ndarray) ->
     )
 
 
-def _save(ps: ProblemSet, path: Path) -> None:
+def save_problem_set(ps: ProblemSet, path: Path) -> None:
+    """Write ``ps`` to ``path`` (compressed npz, replaced atomically)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
     np.savez_compressed(
@@ -158,8 +163,8 @@ def replace_problems(
     replaced = ps.replaced.copy()
     for k, seed in original_seeds.items():
         replaced[k] = seed
-    out = _problem_set_of(ps.scenario, problems, replaced)
-    _save(out, Path(path) if path else problem_set_path(ps.scenario))
+    out = problem_set_of(ps.scenario, problems, replaced)
+    save_problem_set(out, Path(path) if path else problem_set_path(ps.scenario))
     return out
 
 
@@ -171,13 +176,17 @@ def load_replacements(path: Path = REPLACEMENTS_FILE) -> list[dict]:
     return json.loads(path.read_text()) if path.is_file() else []
 
 
-def load_problem_set(scenario: str, path: Path | None = None) -> ProblemSet:
-    """Read a committed problem set; raises FileNotFoundError or ValueError with the reason."""
-    path = Path(path) if path else problem_set_path(scenario)
+def load_problem_set(
+    scenario: str, path: Path | None = None, tier: str = "standard"
+) -> ProblemSet:
+    """Read a committed problem set (of ``tier`` unless ``path`` is given); raises
+    FileNotFoundError or ValueError with the reason."""
+    path = Path(path) if path else problem_set_path(scenario, tier)
     if not path.is_file():
+        command = "make-problems" if tier == "standard" else f"make-tier --tier {tier}"
         raise FileNotFoundError(
             f"problem set {path} is missing "
-            f"(regenerate with: lpo-planner make-problems --scenario {scenario})"
+            f"(regenerate with: lpo-planner {command} --scenario {scenario})"
         )
     with np.load(path) as f:
         stored = str(f["scenario"])

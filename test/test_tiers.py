@@ -1,0 +1,149 @@
+"""The benchmark tiers and the time split: the hard and foreign generators draw valid problems
+of the scenes they promise, ``lpo-planner bench --tier`` plans a tier's committed problems, and
+a plan's profile accounts for its search time.
+
+Run time here: about 40 s.
+"""
+
+import csv
+
+import numpy as np
+import pytest
+
+from lpo_planner.bench.planners import CSV_COLUMNS, PROFILE_COLUMNS, read_runs
+from lpo_planner.bench.report import split_table
+from lpo_planner.cli import main
+from lpo_planner.planning.factory import planner_for_problem
+from lpo_planner.scenarios.definitions import load_scenario
+from lpo_planner.scenarios.problems import load_problem
+from lpo_planner.scenarios.tiers import (
+    TIER_SEED_BASE,
+    UPPER_SHELF,
+    check_tier,
+    make_tier_problem,
+    tier_scenario,
+)
+from lpo_planner.world.voxelize import voxelize_boxes
+
+
+def _valid_endpoints(scenario, problem):
+    checker = scenario.collision_checker(problem.condition, problem.scene.boxes)
+    for q in (problem.start, problem.goal):
+        assert scenario.robot.within_limits(q)
+        assert scenario.constraint.residual(q, problem.condition) <= 1e-3
+        assert checker.is_valid(q)
+
+
+@pytest.mark.parametrize("name", ["panda_orientation", "panda_dual"])
+def test_a_foreign_scene_has_no_fixtures_and_sensor_like_clutter(name):
+    base = load_scenario(name)
+    scenario = tier_scenario(base, "foreign")
+    assert scenario.fixed_boxes == () and base.fixed_boxes != ()
+    p = make_tier_problem(base, "foreign", TIER_SEED_BASE["foreign"] + 3)
+    _valid_endpoints(scenario, p)
+    cells = [b for b in p.scene.boxes if np.allclose(b.size_m, scenario.grid.resolution_m)]
+    others = [b for b in p.scene.boxes if b not in cells]
+    assert 20 <= len(cells) <= 60 and len(others) <= 6
+    assert all(0.03 - 1e-9 <= e <= 0.30 + 1e-9 for b in others for e in b.size_m)
+    # the occupancy the networks see holds the scene's boxes and not the absent fixtures
+    assert np.array_equal(p.scene.occupancy, voxelize_boxes(list(p.scene.boxes), scenario.grid))
+
+
+def test_a_hard_single_arm_scene_is_a_two_compartment_shelf_with_windows():
+    base = load_scenario("panda_orientation")
+    p = make_tier_problem(base, "hard", TIER_SEED_BASE["hard"] + 1)
+    _valid_endpoints(base, p)
+    assert all(any(b is u or b == u for b in p.scene.boxes) for u in UPPER_SHELF)
+    panels = [b for b in p.scene.boxes if abs(b.center_m[0] - 0.44) < 1e-9]
+    assert len(panels) >= 4  # each front panel: the pieces around its window
+    # the cup starts under the fixture's board and ends between the two boards
+    tcp = [
+        base.robot.frame_pose(q, base.robot.ee_frames[0]).translation for q in (p.start, p.goal)
+    ]
+    assert tcp[0][2] < 0.43 < 0.47 < tcp[1][2] < 0.83
+    assert p.direct_path_collides
+
+
+def test_tier_names_are_checked():
+    assert check_tier("hard") == "hard"
+    with pytest.raises(ValueError, match="unknown tier 'easy'; known: standard, hard, foreign"):
+        check_tier("easy")
+    with pytest.raises(ValueError, match="standard problems come from"):
+        make_tier_problem(load_scenario("panda_orientation"), "standard", 1)
+
+
+def test_a_plan_profile_accounts_for_the_search():
+    s = load_scenario("panda_orientation")
+    p = load_problem(s, 1)
+    for name in ("cbirrt2", "lcbirrt_lpo"):
+        r = planner_for_problem(name, s, p).plan(
+            p.start, p.goal, p.condition, time_limit_s=20.0, seed=0
+        )
+        assert r.success, r.message
+        prof = r.profile
+        assert prof.collision_checks > 0 and prof.projections > 0
+        split = prof.network_time_s + prof.projection_time_s + prof.collision_time_s
+        assert 0 < split <= r.search_time_s + prof.lazy_check_time_s + 1e-6
+        if name == "cbirrt2":
+            assert prof.network_queries == 0 and prof.latent_edges == prof.q_edges == 0
+        else:
+            assert prof.network_queries > 0 and prof.network_time_s > 0
+            assert prof.latent_edges + prof.q_edges >= 1
+
+
+def test_bench_plans_a_tier_and_reports_its_time_split(tmp_path, monkeypatch):
+    """A tier's problems are those of its committed set; here a one-problem foreign set."""
+    from lpo_planner.scenarios import problems
+    from lpo_planner.scenarios.problems import problem_set_of, save_problem_set
+
+    base = load_scenario("panda_orientation")
+    p = make_tier_problem(base, "foreign", TIER_SEED_BASE["foreign"])
+    monkeypatch.setattr(problems, "PROBLEM_SET_DIR", tmp_path)
+    save_problem_set(
+        problem_set_of(base.name, [p], np.array([-1])), tmp_path / "panda_orientation_foreign.npz"
+    )
+    out = tmp_path / "bench"
+    argv = ["bench", "--scenario", "panda_orientation", "--tier", "foreign", "--planner"]
+    assert (
+        main(
+            [
+                *argv,
+                "cbirrt2",
+                "lcbirrt_lpo_i5",
+                "--time-limit",
+                "20",
+                "--out",
+                str(out),
+                "--no-progress",
+                "--problems",
+                "1",
+            ]
+        )
+        == 0
+    )
+    runs = read_runs(out / "runs.csv")
+    assert {r.tier for r in runs} == {"foreign"} and all(r.success for r in runs)
+    table = (out / "panda_orientation_foreign.md").read_text()
+    assert "Time split and counts" in table
+    split = split_table(runs)
+    lpo = next(line for line in split.splitlines() if line.startswith("| lcbirrt_lpo_i5 |"))
+    assert lpo.count("%") >= 4 and "0/1" in lpo  # shares of the split; no fallback solution
+
+
+def test_a_runs_file_from_before_the_profile_columns_still_reads(tmp_path):
+    old = CSV_COLUMNS[: -len(PROFILE_COLUMNS)]
+    path = tmp_path / "runs.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=old)
+        w.writeheader()
+        w.writerow(
+            {k: 0 for k in old}
+            | {"scenario": "s", "planner": "cbirrt2", "status": "solved", "message": ""}
+        )
+    (run,) = read_runs(path)
+    assert run.tier == "standard" and run.collision_checks == 0
+
+
+def test_an_unknown_tier_is_refused_by_the_bench_command():
+    with pytest.raises(SystemExit):
+        main(["bench", "--tier", "easy", "--problems", "1"])
