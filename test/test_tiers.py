@@ -64,6 +64,21 @@ def test_a_hard_single_arm_scene_is_a_two_compartment_shelf_with_windows():
     assert p.direct_path_collides
 
 
+def test_a_hard_dual_arm_scene_has_the_tray_start_and_end_under_boards():
+    from lpo_planner.scenarios.scenes import held_point
+
+    base = load_scenario("panda_dual")
+    p = make_tier_problem(base, "hard", TIER_SEED_BASE["hard"] + 1)
+    _valid_endpoints(base, p)
+    boards = [b for b in p.scene.boxes if np.allclose(b.size_m, (0.34, 0.9, 0.04))]
+    assert len(boards) == 2
+    for q in (p.start, p.goal):
+        tray = held_point(base, q, p.condition)
+        over = [b for b in boards if abs(tray[1] - b.center_m[1]) <= 0.45]
+        assert len(over) == 1 and tray[2] < over[0].center_m[2]
+        assert abs(tray[0] - over[0].center_m[0]) <= 0.17 + 0.05  # under it, or at its edge
+
+
 def test_tier_names_are_checked():
     assert check_tier("hard") == "hard"
     with pytest.raises(ValueError, match="unknown tier 'easy'; known: standard, hard, foreign"):
@@ -147,3 +162,55 @@ def test_a_runs_file_from_before_the_profile_columns_still_reads(tmp_path):
 def test_an_unknown_tier_is_refused_by_the_bench_command():
     with pytest.raises(SystemExit):
         main(["bench", "--tier", "easy", "--problems", "1"])
+
+
+COMMITTED = [
+    (s, t)
+    for s in ("panda_orientation", "panda_dual", "panda_dual_orientation")
+    for t in ("hard", "foreign")
+]
+
+
+@pytest.mark.parametrize(("name", "tier"), COMMITTED)
+def test_a_committed_tier_holds_valid_screened_problems(name, tier):
+    """Every committed problem of a tier: endpoints within the limits, on the manifold and free
+    in its scene under Coal; it is the next accepted candidate of the screening record, whose
+    runs show it solvable within 120 s (and, on the hard tier, unsolved by CBiRRT2 in 5 s)."""
+    from lpo_planner.bench.tier_generation import HARD_SCREEN_S, SCREEN_SEED, load_evidence
+    from lpo_planner.scenarios.problems import load_problem_set
+
+    scenario = tier_scenario(load_scenario(name), tier)
+    ps = load_problem_set(name, tier=tier)
+    record = load_evidence(name, tier)
+    accepted = [c for c in record["candidates"] if c["accepted"]]
+    assert [c["seed"] for c in accepted] == [int(x) for x in ps.seeds]
+    assert all(s >= TIER_SEED_BASE[tier] for s in ps.seeds)
+    for k, cand in enumerate(accepted):
+        runs = cand["runs"]
+        assert runs[-1]["status"] == "solved" and runs[-1]["planning_time_s"] <= 60.0 + 5.0
+        assert sum(r["planning_time_s"] for r in runs if r["status"] != "solved") <= 125.0
+        if tier == "hard":
+            assert runs[0] == {
+                "planner": "cbirrt2",
+                "seed": SCREEN_SEED,
+                "status": "timed_out",
+                "planning_time_s": pytest.approx(HARD_SCREEN_S, abs=0.5),
+            }
+        _valid_endpoints(scenario, load_problem(scenario, k, ps))
+
+
+@pytest.mark.parametrize("name", ["panda_orientation", "panda_dual", "panda_dual_orientation"])
+def test_the_quickest_foreign_problem_solves_again_as_recorded(name):
+    from lpo_planner.bench.tier_generation import load_evidence
+    from lpo_planner.scenarios.problems import load_problem_set
+
+    scenario = tier_scenario(load_scenario(name), "foreign")
+    ps = load_problem_set(name, tier="foreign")
+    accepted = [c for c in load_evidence(name, "foreign")["candidates"] if c["accepted"]]
+    k = int(np.argmin([c["runs"][-1]["planning_time_s"] for c in accepted]))
+    run = accepted[k]["runs"][-1]
+    p = load_problem(scenario, k, ps)
+    r = planner_for_problem(run["planner"], scenario, p).plan(
+        p.start, p.goal, p.condition, time_limit_s=60.0, seed=run["seed"]
+    )
+    assert r.success, r.message

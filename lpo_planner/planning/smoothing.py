@@ -16,6 +16,7 @@ the trajectory stops at every waypoint, which keeps it on the verified segments.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -70,30 +71,23 @@ def quintic_coefficients(trajectory: TimedTrajectory) -> np.ndarray:
 
 
 def sample(
-    trajectory: TimedTrajectory, period_s: float = SAMPLE_S
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The piecewise quintic at ``period_s`` (the end included): times (m,), positions,
-    velocities, accelerations and jerks, (m, nq) each."""
+    trajectory: TimedTrajectory, period_s: float = SAMPLE_S, orders: int = 4
+) -> tuple[np.ndarray, ...]:
+    """The piecewise quintic at ``period_s`` (the end included): times (m,), then the first
+    ``orders`` of positions, velocities, accelerations and jerks, (m, nq) each."""
     t = trajectory.times_s
     times = np.append(np.arange(0.0, t[-1], period_s), t[-1])
     k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
     tau = (times - t[k])[:, None]
     c = quintic_coefficients(trajectory)[k]  # (m, 6, nq)
-    powers = tau[:, :, None] ** np.arange(6)[None, None, :]  # (m, 1, 6)
-    derivative = np.array(
-        [
-            [1, 1, 1, 1, 1, 1],
-            [0, 1, 2, 3, 4, 5],
-            [0, 0, 2, 6, 12, 20],
-            [0, 0, 0, 6, 24, 60],
-        ],
-        dtype=float,
-    )
     out = []
-    for order in range(4):
-        shifted = np.zeros_like(powers)
-        shifted[..., order:] = powers[..., : 6 - order]
-        out.append(np.einsum("mi,min->mn", (shifted * derivative[order])[:, 0, :], c))
+    for order in range(orders):
+        # the order-th derivative's coefficients, c_i (i + order)! / i!, by Horner's rule
+        scale = [math.perm(i + order, order) for i in range(6 - order)]
+        value = c[:, 5] * scale[-1]
+        for i in range(4 - order, -1, -1):
+            value = value * tau + c[:, i + order] * scale[i]
+        out.append(value)
     return (times, *out)
 
 
@@ -175,14 +169,23 @@ def stretch_for_limits(trajectory: TimedTrajectory, jerk_limits_rad_s3: np.ndarr
 
 
 def _spaced(q: np.ndarray, spacing_rad: float) -> np.ndarray:
-    """Indices of samples (m, nq) at least ``spacing_rad`` apart (largest joint change), the
-    first and last included."""
-    keep, last = [0], q[0]
-    for k in range(1, len(q) - 1):
-        if np.max(np.abs(q[k] - last)) >= spacing_rad:
-            keep.append(k)
-            last = q[k]
-    keep.append(len(q) - 1)
+    """Indices of samples (m, nq) at least ``spacing_rad`` apart (largest joint change from the
+    last one kept), the first and last included. Each next index is found by one vectorised
+    look over a window that doubles until it holds it."""
+    keep, i, m = [0], 0, len(q)
+    window = 64
+    while i < m - 2:
+        end = min(m - 1, i + 1 + window)
+        far = np.max(np.abs(q[i + 1 : end] - q[i]), axis=1) >= spacing_rad
+        if far.any():
+            i += 1 + int(np.argmax(far))
+            keep.append(i)
+        elif end == m - 1:
+            break
+        else:
+            window *= 2
+    if keep[-1] != m - 1:
+        keep.append(m - 1)
     return np.array(keep)
 
 
@@ -258,7 +261,7 @@ def smooth(
         if alpha > MAX_STRETCH:
             return _stop_and_go(trajectory, jerk_limits_rad_s3, f"a stretch of x{alpha:.1f}")
         candidate = _stretched(base, alpha, np.asarray(jerk_limits_rad_s3, dtype=float))
-        times, q, _, _, _ = sample(candidate, SAMPLE_S)
+        times, q = sample(candidate, SAMPLE_S, orders=1)
         keep = _spaced(q, verify_spacing_rad)
         bad = verify(q[keep])
         bad = None if bad is None else int(keep[bad])

@@ -7,9 +7,10 @@
   each of the two compartments with one window (``SHELF_WINDOW_M``); the cup goes from deep under
   the lower board (hand TCP in [0.6, 0.7] x [-0.25, 0.25] x [0.12, 0.25] m) into the upper
   compartment ([0.58, 0.68] x [-0.25, 0.25] x [0.55, 0.68] m), both drawn with the panels in
-  place. Every scenario: ``HARD_BOXES`` boxes of 8-25 cm centred within 8 cm of the held point's
-  positions along the obstacle-free direct geodesic (fractions 0.15-0.85), walling off the
-  direct motion with gaps between them. A problem is kept only when screening runs show it hard
+  place. Dual arm: a board over each table (``TABLE_SHELF_Z_M``), the tray starting under one
+  and ending under the other. Then boxes of 8-25 cm (``HARD_BOXES`` single arm,
+  ``HARD_BOXES_DUAL`` dual arm) centred within 8 cm of the held point's positions along the
+  direct geodesic (fractions 0.15-0.85), walling off the direct motion with gaps between them. A problem is kept only when screening runs show it hard
   and solvable (``bench.tier_generation``).
 * ``foreign``: a generator the networks never saw in training: no fixtures (the shelf or the
   tables are absent, also from the occupancy grid), 0-6 boxes of 3-30 cm anywhere in reach,
@@ -47,6 +48,7 @@ TIER_SEED_BASE = {"standard": 500_000, "hard": 700_000, "foreign": 800_000}
 """Seed of problem 0 of each tier; training scenes use seeds below 500,000."""
 HARD_BOXES = 6
 HARD_BOX_EDGE_M = (0.08, 0.25)
+HARD_BOXES_DUAL = 4
 UPPER_SHELF = (
     # A second board 40 cm above the fixture's, with its side walls raised to meet it.
     Box(center_m=(0.6, 0.0, 0.85), size_m=(0.3, 0.8, 0.04)),
@@ -58,6 +60,9 @@ compartment between it and this upper board, each compartment closed in front by
 one window (``_window_panel``)."""
 SHELF_WINDOW_M = ((0.26, 0.34), (0.22, 0.30))
 """Width (y) and height (z) ranges of the windows in the shelf's front panels, metres."""
+TABLE_SHELF_Z_M = (0.95, 1.05)
+"""Height range of the board over each table in the dual-arm hard scenes (x 0.41-0.75 m, the
+table's width), metres: the tray starts and ends under one."""
 FOREIGN_BOXES = (0, 6)
 FOREIGN_BOX_EDGE_M = (0.03, 0.30)
 CLUTTER_CELLS = (20, 60)
@@ -153,10 +158,16 @@ def _window_panel(
 
 
 def _structure(scenario: Scenario, tier: str, rng: np.random.Generator) -> list[Box]:
-    """Boxes of a tier present before the endpoints are drawn: on the single arm's hard tier,
-    the upper board and a front panel with a window on each compartment."""
-    if tier != "hard" or scenario.dual_arm:
+    """Boxes of a tier present before the endpoints are drawn, on the hard tier: the single
+    arm's upper board and a front panel with a window on each compartment; a board over each
+    table of the dual arms."""
+    if tier != "hard":
         return []
+    if scenario.dual_arm:
+        return [
+            Box(center_m=(0.58, y, rng.uniform(*TABLE_SHELF_Z_M)), size_m=(0.34, 0.9, 0.04))
+            for y in (0.6, -0.6)
+        ]
     boxes = list(UPPER_SHELF)
     for z_lo, z_hi, z_mid in ((0.0, 0.43, (0.12, 0.28)), (0.47, 0.83, (0.55, 0.72))):
         size = (rng.uniform(*SHELF_WINDOW_M[0]), rng.uniform(*SHELF_WINDOW_M[1]))
@@ -169,7 +180,7 @@ def _hard_boxes(scenario, c, start, goal, rng, free) -> list[Box]:
     walk = direct_geodesic(scenario, free, c, start, goal).waypoints
     points = _held_positions(scenario, c, walk)
     boxes: list[Box] = []
-    for _ in range(HARD_BOXES):
+    for _ in range(HARD_BOXES_DUAL if scenario.dual_arm else HARD_BOXES):
         for _ in range(50):
             t = rng.uniform(0.15, 0.85)
             centre = points[int(t * (len(points) - 1))] + rng.uniform(-0.08, 0.08, 3)
