@@ -10,8 +10,9 @@
   place. Dual arm: a board over each table (``TABLE_SHELF_Z_M``), the tray starting under one
   and ending under the other. Then boxes of 8-25 cm (``HARD_BOXES`` single arm,
   ``HARD_BOXES_DUAL`` dual arm) centred within 8 cm of the held point's positions along the
-  direct geodesic (fractions 0.15-0.85), walling off the direct motion with gaps between them. A problem is kept only when screening runs show it hard
-  and solvable (``bench.tier_generation``).
+  direct geodesic (fractions 0.15-0.85), walling off the direct motion with gaps between them.
+  A problem is kept only when screening runs show it hard and solvable
+  (``bench.tier_generation``).
 * ``foreign``: a generator the networks never saw in training: no fixtures (the shelf or the
   tables are absent, also from the occupancy grid), 0-6 boxes of 3-30 cm anywhere in reach,
   and 20-60 (``CLUTTER_CELLS``) cubes of one grid cell (sensor-like speckle), with other
