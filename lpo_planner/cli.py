@@ -8,6 +8,7 @@ Subcommands:
     demo         start the ROS node, publish held-out scenes, plan, check and draw the plans
     plan         plan one committed benchmark problem and print what happened
     make-tier    generate (or continue) the hard or foreign benchmark tier
+    bench-report tables and plots of several bench runs' runs.csv together
     generate     write a scenario's data set (manifold set, scenes, distance-label inputs)
     publish-map  latch a committed scene's VoxelGrid for the node (a stand-in sensor pipeline)
     service-call print the exact ros2 service call for a committed problem
@@ -107,6 +108,38 @@ def cmd_bench_compare(args: argparse.Namespace) -> int:
             f"{args.before} and {args.after} share no (scenario, row, problem, seed) run"
         )
     print(comparison_table(rows), end="")
+    return 0
+
+
+def cmd_bench_report(args: argparse.Namespace) -> int:
+    import json
+
+    from lpo_planner.bench.planners import BenchConfig, BenchResult, read_runs
+    from lpo_planner.bench.report import write_reports
+    from lpo_planner.bench.timing import machine_description
+
+    records, limits = [], set()
+    for name in args.runs:
+        path = Path(name)
+        records += read_runs(path)
+        config = path.parent / "bench_config.json"
+        if not config.is_file():
+            raise ValueError(f"{path}: no bench_config.json beside it (the run's time limit)")
+        limits.add(json.loads(config.read_text())["time_limit_s"])
+    if len(limits) > 1:
+        raise ValueError(f"the runs used different time limits ({sorted(limits)} s), not one")
+    if not records:
+        raise ValueError("the runs files hold no runs")
+    config = BenchConfig(
+        scenarios=tuple(dict.fromkeys(r.scenario for r in records)),
+        problems=max(r.problem for r in records) + 1,
+        time_limit_s=limits.pop(),
+        out_dir=Path(args.out),
+        tiers=tuple(dict.fromkeys(r.tier for r in records)),
+    )
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    for path in write_reports(BenchResult(config, records), args.machine or machine_description()):
+        print(f"wrote {path}")
     return 0
 
 
@@ -838,6 +871,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("before", help="runs.csv of the first run")
     p.add_argument("after", help="runs.csv of the second run")
     p.set_defaults(func=cmd_bench_compare)
+    p = sub.add_parser(
+        "bench-report", help="tables and plots of one or more bench runs (e.g. one per process)"
+    )
+    p.add_argument("runs", nargs="+", help="runs.csv files (same time limit)")
+    p.add_argument("--out", required=True, help="folder for the tables and plots")
+    p.add_argument("--machine", default=None, help="machine line (default: this machine's)")
+    p.set_defaults(func=cmd_bench_report)
     p = sub.add_parser(
         "model-card", help="write MODEL_CARD.md of model folders from their model_card.json"
     )

@@ -214,3 +214,34 @@ def test_the_quickest_foreign_problem_solves_again_as_recorded(name):
         p.start, p.goal, p.condition, time_limit_s=60.0, seed=run["seed"]
     )
     assert r.success, r.message
+
+
+def test_bench_report_merges_runs_of_one_limit_and_refuses_mixed_limits(tmp_path):
+    for name, limit in (("a", 2), ("b", 2), ("c", 3)):
+        out = tmp_path / name
+        assert (
+            main(
+                [
+                    "bench",
+                    "--scenario",
+                    "panda_orientation",
+                    "--planner",
+                    "cbirrt2",
+                    "--problems",
+                    "1",
+                    "--time-limit",
+                    str(limit),
+                    "--out",
+                    str(out),
+                    "--no-progress",
+                ]
+            )
+            == 0
+        )
+    merged = tmp_path / "merged"
+    runs = [str(tmp_path / n / "runs.csv") for n in "ab"]
+    assert main(["bench-report", *runs, "--out", str(merged)]) == 0
+    table = (merged / "panda_orientation.md").read_text()
+    assert "| cbirrt2 | 2 |" in table  # the two runs in one row
+    mixed = [*runs, str(tmp_path / "c" / "runs.csv")]
+    assert main(["bench-report", *mixed, "--out", str(merged)]) == 2
