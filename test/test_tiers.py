@@ -6,6 +6,7 @@ Run time here: about 40 s.
 """
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -245,3 +246,29 @@ def test_bench_report_merges_runs_of_one_limit_and_refuses_mixed_limits(tmp_path
     assert "| cbirrt2 | 2 |" in table  # the two runs in one row
     mixed = [*runs, str(tmp_path / "c" / "runs.csv")]
     assert main(["bench-report", *mixed, "--out", str(merged)]) == 2
+
+
+def test_tier_generation_resumes_from_its_record(tmp_path, monkeypatch):
+    """Generation continues after the last recorded candidate, and a kept problem the record
+    does not list (a stop between the two writes) is dropped and screened again."""
+    from lpo_planner.bench import tier_generation as tg
+    from lpo_planner.scenarios.problems import load_problem_set
+
+    def screen(scenario, tier, problem, models_root=None):
+        seed = int(problem.scene.seed)
+        return tg.Candidate(seed, seed % 2 == 0, "even seed", [])
+
+    monkeypatch.setattr(tg, "screen", screen)
+    paths = {"set_path": tmp_path / "s.npz", "record_path": tmp_path / "s.json"}
+    assert tg.generate_tier("panda_orientation", "foreign", 2, log=lambda _: None, **paths) == 2
+    seeds = [int(s) for s in load_problem_set("panda_orientation", paths["set_path"]).seeds]
+    base = TIER_SEED_BASE["foreign"]
+    assert seeds == [base, base + 2]
+    record = tg.load_evidence("panda_orientation", "foreign", paths["record_path"])
+    record["candidates"] = record["candidates"][:-1]  # the last kept one is not recorded
+    paths["record_path"].write_text(json.dumps(record))
+    assert tg.generate_tier("panda_orientation", "foreign", 3, log=lambda _: None, **paths) == 3
+    seeds = [int(s) for s in load_problem_set("panda_orientation", paths["set_path"]).seeds]
+    assert seeds == [base, base + 2, base + 4]
+    done = tg.load_evidence("panda_orientation", "foreign", paths["record_path"])["candidates"]
+    assert [c["seed"] for c in done] == list(range(base, base + 5))

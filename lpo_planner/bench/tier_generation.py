@@ -131,9 +131,17 @@ def generate_tier(
     record_path = Path(record_path or evidence_path(scenario_name, tier))
     record = load_evidence(scenario_name, tier, record_path)
     problems = []
-    if set_path.is_file():
+    if set_path.is_file():  # the kept problems the record lists (a stop between the two
+        # writes of a candidate leaves one more in the set, which is screened again)
         stored = load_problem_set(scenario_name, set_path)
-        problems = [load_problem(scenario, k, stored) for k in range(len(stored))]
+        accepted = {c["seed"] for c in record["candidates"] if c["accepted"]}
+        problems = [
+            load_problem(scenario, k, stored)
+            for k in range(len(stored))
+            if int(stored.seeds[k]) in accepted
+        ]
+        if len(problems) < len(stored):
+            _save_set(scenario_name, problems, set_path)
     tried = len(record["candidates"])
     while len(problems) < n and tried < MAX_CANDIDATES:
         seed = TIER_SEED_BASE[tier] + tried
@@ -148,15 +156,17 @@ def generate_tier(
         record["candidates"].append(asdict(cand))
         if cand.accepted:
             problems.append(problem)
-            save_problem_set(
-                problem_set_of(scenario_name, problems, np.full(len(problems), -1)), set_path
-            )
+            _save_set(scenario_name, problems, set_path)
         _write(record_path, record)
         log(
             f"{scenario_name} {tier} seed {seed}: {cand.reason} "
             f"({len(problems)}/{n} kept, {time.perf_counter() - t0:.1f} s)"
         )
     return len(problems)
+
+
+def _save_set(scenario_name: str, problems: list, path: Path) -> None:
+    save_problem_set(problem_set_of(scenario_name, problems, np.full(len(problems), -1)), path)
 
 
 def _write(path: Path, record: dict) -> None:
