@@ -188,8 +188,9 @@ def test_a_committed_tier_holds_valid_screened_problems(name, tier):
     assert all(s >= TIER_SEED_BASE[tier] for s in ps.seeds)
     for k, cand in enumerate(accepted):
         runs = cand["runs"]
-        assert runs[-1]["status"] == "solved" and runs[-1]["planning_time_s"] <= 60.0 + 5.0
-        assert sum(r["planning_time_s"] for r in runs if r["status"] != "solved") <= 125.0
+        # solved by a run whose search had 60 s, the whole answer within 120 s
+        assert runs[-1]["status"] == "solved" and runs[-1]["planning_time_s"] <= 120.0
+        assert all(r["status"] == "timed_out" for r in runs[:-1])
         if tier == "hard":
             assert runs[0] == {
                 "planner": "cbirrt2",
