@@ -114,7 +114,8 @@ def cmd_bench_compare(args: argparse.Namespace) -> int:
 def cmd_bench_report(args: argparse.Namespace) -> int:
     import json
 
-    from lpo_planner.bench.planners import BenchConfig, BenchResult, read_runs
+    from lpo_planner.bench.headline import HEADLINE_ROW, headline_table
+    from lpo_planner.bench.planners import BenchConfig, BenchResult, read_runs, write_runs
     from lpo_planner.bench.report import write_reports
     from lpo_planner.bench.timing import machine_description
 
@@ -137,9 +138,20 @@ def cmd_bench_report(args: argparse.Namespace) -> int:
         out_dir=Path(args.out),
         tiers=tuple(dict.fromkeys(r.tier for r in records)),
     )
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    for path in write_reports(BenchResult(config, records), args.machine or machine_description()):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    machine = args.machine or machine_description()
+    for path in write_reports(BenchResult(config, records), machine):
         print(f"wrote {path}")
+    write_runs(out / "runs.csv", records)
+    (out / "bench_config.json").write_text(
+        json.dumps({"time_limit_s": config.time_limit_s}) + "\n"
+    )
+    (out / "headline.md").write_text(
+        f"# {HEADLINE_ROW} against its references\n\n- machine: {machine}\n"
+        f"- time limit: {config.time_limit_s:g} s\n\n" + headline_table(records)
+    )
+    print(f"wrote {out / 'runs.csv'}, {out / 'headline.md'}")
     return 0
 
 

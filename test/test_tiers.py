@@ -245,6 +245,10 @@ def test_bench_report_merges_runs_of_one_limit_and_refuses_mixed_limits(tmp_path
     assert main(["bench-report", *runs, "--out", str(merged)]) == 0
     table = (merged / "panda_orientation.md").read_text()
     assert "| cbirrt2 | 2 |" in table  # the two runs in one row
+    from lpo_planner.bench.planners import read_runs
+
+    assert len(read_runs(merged / "runs.csv")) == 2  # the merged runs, readable again
+    assert (merged / "headline.md").is_file()
     mixed = [*runs, str(tmp_path / "c" / "runs.csv")]
     assert main(["bench-report", *mixed, "--out", str(merged)]) == 2
 

@@ -236,6 +236,15 @@ def read_runs(path: Path) -> list[RunRecord]:
         return [RunRecord(**{k: cast[types[k]](v) for k, v in row.items()}) for row in reader]
 
 
+def write_runs(path: Path, records: Sequence[RunRecord]) -> None:
+    """Write ``records`` as a ``runs.csv`` (``CSV_COLUMNS``; ``read_runs`` reads it back)."""
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        writer.writeheader()
+        for r in records:
+            writer.writerow(dataclasses.asdict(r))
+
+
 def _record(
     scenario: str, index: int, row: PlannerRow, seed: int, result, wall_s: float, tier: str
 ) -> RunRecord:
