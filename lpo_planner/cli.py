@@ -114,7 +114,7 @@ def cmd_bench_compare(args: argparse.Namespace) -> int:
 def cmd_bench_report(args: argparse.Namespace) -> int:
     import json
 
-    from lpo_planner.bench.headline import HEADLINE_ROW, headline_table
+    from lpo_planner.bench.headline import HEADLINE_ROW, headline_table, overview_table
     from lpo_planner.bench.planners import BenchConfig, BenchResult, read_runs, write_runs
     from lpo_planner.bench.report import write_reports
     from lpo_planner.bench.timing import machine_description
@@ -149,7 +149,13 @@ def cmd_bench_report(args: argparse.Namespace) -> int:
     )
     (out / "headline.md").write_text(
         f"# {HEADLINE_ROW} against its references\n\n- machine: {machine}\n"
-        f"- time limit: {config.time_limit_s:g} s\n\n" + headline_table(records)
+        f"- time limit: {config.time_limit_s:g} s\n\n"
+        + headline_table(records)
+        + "".join(
+            f"\n## {tier} tier: solved/runs, mean (median) s, x CBiRRT2 on common successes\n\n"
+            + overview_table(records, tier)
+            for tier in config.tiers
+        )
     )
     print(f"wrote {out / 'runs.csv'}, {out / 'headline.md'}")
     return 0
@@ -249,6 +255,7 @@ RECIPE_EXEMPT = {
     "command",
     "known_settings",
     "allow_dirty",
+    "ray",
 }
 """Arguments that are not recipe settings."""
 
@@ -304,6 +311,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
         workers=default_workers() if args.workers is None else args.workers,
         labels_per_class=args.labels_per_class,
         progress=not args.no_progress,
+        ray=args.ray is not None,
+        ray_address=args.ray or None,
     )
     try:
         result = generate(config)
@@ -335,9 +344,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     import torch
 
     from lpo_planner.scenarios.definitions import load_scenario
+    from lpo_planner.training.common import pick_device
     from lpo_planner.training.pipeline import train_scenario
 
     runs = train_runs(args)
+    pick_device(args.device)  # a device torch cannot use is named before anything else
     torch.set_num_threads(args.threads)
     scenario = load_scenario(args.scenario)
     data = (
@@ -698,7 +709,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2, help="processes for validity labels")
-    p.add_argument("--device", default="auto", help="auto (CUDA when available), cpu or cuda")
+    p.add_argument(
+        "--device",
+        default="auto",
+        help="auto (a CUDA GPU when torch sees one, else the CPU), cpu, cuda or cuda:N",
+    )
     p.add_argument("--quick", action="store_true", help="short schedules, to check the pipeline")
     p.add_argument("--cvae-steps", type=int, help="CVAE optimiser steps (default 30000)")
     p.add_argument("--validity-steps", type=int, help="validity network steps (default 3000)")
@@ -931,6 +946,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="colliding and free distance labels per scene (default 100 each)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help=(
+            "run the work as Ray tasks: on the cluster at ADDRESS (ray start --head prints it; "
+            "auto: this machine's cluster), or without ADDRESS on a local Ray instance of "
+            "--workers CPUs; same data as without --ray"
+        ),
+    )
     p.add_argument(
         "--recipe",
         default=None,

@@ -241,3 +241,28 @@ def test_label_look_ahead_gives_the_labels_of_one_batch_at_a_time(name, monkeypa
     np.testing.assert_allclose(many.q, one.q, atol=1e-6)
     np.testing.assert_allclose(many.d, one.d, atol=1e-6)
     np.testing.assert_array_equal(many.c, one.c)
+
+
+def test_ray_tasks_give_the_same_data_and_resume(runs, tmp_path):
+    """A local 2-CPU Ray instance: one training scene, then extended to the full small run; the
+    arrays match the worker-process run's (floats within rounding)."""
+    name = "panda_dual"
+    first = _small(name, tmp_path, scenes=1, ray=True)
+    assert first.manifold_written and first.scenes_written == 2
+    second = _small(name, tmp_path, ray=True)
+    assert second.scenes_written == 1 and second.scenes_skipped == 2
+    a, b = _arrays(runs[name][1]), _arrays(tmp_path / name)
+    assert a.keys() == b.keys()
+    for key in a:
+        if np.issubdtype(a[key].dtype, np.floating):
+            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-9, err_msg=str(key))
+        else:
+            assert np.array_equal(a[key], b[key]), key
+
+
+def test_ray_address_without_a_cluster_is_a_clear_error(tmp_path, capsys):
+    args = ["generate", "--scenario", "panda_orientation", "--out", str(tmp_path)]
+    code = cli.main([*args, "--size", "10", "--scenes", "1", "--ray", "127.0.0.1:9"])
+    assert code == 2
+    assert "no Ray cluster at 127.0.0.1:9" in capsys.readouterr().err
+    assert not (tmp_path / "panda_orientation" / "manifold.npz").exists()

@@ -149,3 +149,36 @@ def headline_table(records: Sequence[RunRecord], row: str = HEADLINE_ROW) -> str
             + f" | {h.fallback_solved}/{h.runs} | {'; '.join(h.missed()) or 'none'} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def overview_table(records: Sequence[RunRecord], tier: str, reference: str = "cbirrt2") -> str:
+    """Markdown: one tier's rows (planners) by scenario (columns), each cell "solved/runs,
+    mean s (median s), x reference" with the ratio of mean times over the runs both solved;
+    empty string when the tier has no runs."""
+    mine = [r for r in records if r.tier == tier]
+    if not mine:
+        return ""
+    scenarios = list(dict.fromkeys(r.scenario for r in mine))
+    labels = list(dict.fromkeys(r.planner for r in mine))
+    lines = [
+        "| planner | " + " | ".join(scenarios) + " |",
+        "|" + "---|" * (len(scenarios) + 1),
+    ]
+    for label in labels:
+        row = []
+        for scenario in scenarios:
+            cell = [r for r in mine if r.scenario == scenario]
+            own = [r for r in cell if r.planner == label]
+            if not own:
+                row.append("")
+                continue
+            times = [r.planning_time_s for r in own if r.success]
+            text = f"{len(times)}/{len(own)}"
+            if times:
+                text += f", {np.mean(times):.2f} ({np.median(times):.2f})"
+                ratio, n = common_ratio(cell, label, reference)
+                if label != reference and n:
+                    text += f", x{ratio:.2f}"
+            row.append(text)
+        lines.append(f"| {label} | " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"

@@ -26,10 +26,26 @@ def seeded(seed: int) -> Iterator[None]:
 
 
 def pick_device(name: str = "auto") -> torch.device:
-    """CPU by default; CUDA when asked for ("cuda") or available ("auto")."""
+    """The training device: "auto" is CUDA when torch sees a GPU, else the CPU; "cpu"; "cuda"
+    or "cuda:N". The networks are moved to the CPU before they are saved, so the model files
+    are the same format whichever trained them.
+
+    Raises:
+        ValueError: an unknown name, or CUDA asked for where torch sees no GPU.
+    """
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
+    try:
+        device = torch.device(name)
+    except RuntimeError as exc:
+        raise ValueError(f"unknown device {name!r}: auto, cpu, cuda or cuda:N") from exc
+    if device.type not in ("cpu", "cuda"):
+        raise ValueError(f"unknown device {name!r}: auto, cpu, cuda or cuda:N")
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(
+            f"device {name!r} asked for, but torch sees no CUDA GPU (use auto or cpu)"
+        )
+    return device
 
 
 @dataclass

@@ -46,16 +46,17 @@ How:
 
 Every unit of work (a manifold chunk of ``CONDITIONS_PER_CHUNK`` conditions, a scene) draws from
 its own generator seeded with (scenario index, seed, tag, index), so the data depend on the seed
-only, not on the number of workers or the order they finish in. Files are written to a
-temporary name and renamed (``os.replace``): an interrupted run leaves only complete files, and
-the next run skips them.
+only, not on the number of workers, where they run or the order they finish in. The units run
+in worker processes of this machine or, with ``--ray``, as Ray tasks on a cluster
+(``executors``); either way the workers return their results and the driver writes every file.
+Files are written to a temporary name and renamed (``os.replace``): an interrupted run leaves
+only complete files, and the next run skips them.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import json
-import multiprocessing
 import os
 import platform
 import signal
@@ -69,6 +70,7 @@ import numpy as np
 from lpo_planner.kinematics.constraints import project, project_rows
 from lpo_planner.scenarios.definitions import SCENARIO_NAMES, Scenario, load_scenario
 from lpo_planner.scenarios.problems import BENCHMARK_SEED_BASE, REPLACEMENT_OFFSET
+from lpo_planner.training.executors import ProcessExecutor, RayExecutor
 from lpo_planner.training.look_ahead import units_ahead
 from lpo_planner.world.collision import CollisionChecker
 from lpo_planner.world.geometry import Box
@@ -151,6 +153,10 @@ class GenerateConfig:
         labels_per_class: colliding and free distance labels per scene (paper: 100 each); tests
             use fewer, since a label costs up to 50 ms of projection in the hardest scenario.
         progress: show tqdm progress bars (on stderr).
+        ray: run the units of work as Ray tasks (``executors.RayExecutor``) instead of worker
+            processes; the same seed gives the same data either way.
+        ray_address: the Ray cluster's address (``ray start --head`` prints it; ``auto``: the
+            cluster of this machine); None: a local Ray instance of ``workers`` CPUs.
     """
 
     scenario: str
@@ -162,6 +168,8 @@ class GenerateConfig:
     workers: int = field(default_factory=default_workers)
     labels_per_class: int = LABELS_PER_CLASS
     progress: bool = True
+    ray: bool = False
+    ray_address: str | None = None
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad argument (nothing is touched on disk)."""
@@ -178,6 +186,8 @@ class GenerateConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.ray_address is not None and not self.ray:
+            raise ValueError("ray_address is given but ray is off")
         if self.seed < 0:
             raise ValueError(f"seed must be >= 0, got {self.seed}")
         for name, most in (("scenes", MAX_SCENES), ("test_scenes", MAX_TEST_SCENES)):
@@ -602,15 +612,19 @@ _WORKER: dict = {}
 
 
 def _init_worker(scenario_name: str) -> None:
-    """Pool initializer: one thread per process (the pool is the parallelism), one Scenario.
-
-    Workers ignore Ctrl-C: the parent gets it and terminates the pool (no traceback per worker).
-    """
+    """Worker initializer: one thread per process (the workers are the parallelism), one
+    Scenario."""
     import torch
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
     torch.set_num_threads(1)
     _WORKER["scenario"] = load_scenario(scenario_name)
+
+
+def _init_pool_worker(scenario_name: str) -> None:
+    """Pool initializer: ``_init_worker``, and Ctrl-C ignored: the parent gets it and
+    terminates the pool (no traceback per worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _init_worker(scenario_name)
 
 
 def _manifold_job(
@@ -625,7 +639,9 @@ def _manifold_job(
 
 
 def _scene_job(args: tuple[str, int, int, int, str, int]) -> dict:
-    """Draw one scene (and problem), sample its labels, write its file; returns its counts."""
+    """Draw one scene (and problem) and sample its labels; returns its counts and, under
+    ``"file"``, its path and arrays for the driver to write (workers on other machines need
+    no shared storage)."""
     from lpo_planner.scenarios.scenes import make_problem
 
     kind, index, seed, base_seed, path, per_class = args
@@ -689,11 +705,11 @@ def _scene_job(args: tuple[str, int, int, int, str, int]) -> dict:
             "goal": problem.goal,
             "direct_path_collides": np.bool_(problem.direct_path_collides),
         }
-    save_npz_atomic(Path(path), arrays)
     return {
         "name": name,
         "problem_s": t_problem,
         "total_s": time.perf_counter() - t0,
+        "file": (path, arrays),
     } | _label_stats(labels)
 
 
@@ -803,9 +819,12 @@ def generate(config: GenerateConfig) -> GenerateResult:
     scene_stats: list[dict] = []
     failed: list[str] = []
     if manifold_jobs or jobs:
-        ctx = multiprocessing.get_context("spawn")
         workers = min(config.workers, max(len(manifold_jobs), len(jobs)))
-        with ctx.Pool(workers, initializer=_init_worker, initargs=(config.scenario,)) as pool:
+        if config.ray:
+            executor = RayExecutor(config.ray_address, workers, _init_worker, (config.scenario,))
+        else:
+            executor = ProcessExecutor(workers, _init_pool_worker, (config.scenario,))
+        with executor as pool:
             if manifold_jobs:
                 t0 = time.perf_counter()
                 bar = _progress(config.size, f"{config.scenario} manifold", "q", config.progress)
@@ -843,6 +862,9 @@ def generate(config: GenerateConfig) -> GenerateResult:
                 t0 = time.perf_counter()
                 bar = _progress(len(jobs), f"{config.scenario} scenes", "scene", config.progress)
                 for stats in pool.imap_unordered(_scene_job, jobs):
+                    if "file" in stats:
+                        path, arrays = stats.pop("file")
+                        save_npz_atomic(Path(path), arrays)
                     if "failed" in stats:
                         failed.append(f"{stats['name']}: {stats['failed']}")
                     else:
