@@ -116,7 +116,7 @@ def cmd_bench_report(args: argparse.Namespace) -> int:
 
     from lpo_planner.bench.headline import HEADLINE_ROW, headline_table, overview_table
     from lpo_planner.bench.planners import BenchConfig, BenchResult, read_runs, write_runs
-    from lpo_planner.bench.report import write_reports
+    from lpo_planner.bench.report import git_commit, write_reports
     from lpo_planner.bench.timing import machine_description
 
     records, limits = [], set()
@@ -141,7 +141,7 @@ def cmd_bench_report(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     machine = args.machine or machine_description()
-    for path in write_reports(BenchResult(config, records), machine):
+    for path in write_reports(BenchResult(config, records), machine, args.commit):
         print(f"wrote {path}")
     write_runs(out / "runs.csv", records)
     (out / "bench_config.json").write_text(
@@ -149,6 +149,7 @@ def cmd_bench_report(args: argparse.Namespace) -> int:
     )
     (out / "headline.md").write_text(
         f"# {HEADLINE_ROW} against its references\n\n- machine: {machine}\n"
+        f"- commit: {args.commit or git_commit()}\n"
         f"- time limit: {config.time_limit_s:g} s\n\n"
         + headline_table(records)
         + "".join(
@@ -904,6 +905,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("runs", nargs="+", help="runs.csv files (same time limit)")
     p.add_argument("--out", required=True, help="folder for the tables and plots")
     p.add_argument("--machine", default=None, help="machine line (default: this machine's)")
+    p.add_argument(
+        "--commit", default=None, help="commit the runs were made at (default: this checkout's)"
+    )
     p.set_defaults(func=cmd_bench_report)
     p = sub.add_parser(
         "model-card", help="write MODEL_CARD.md of model folders from their model_card.json"

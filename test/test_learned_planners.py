@@ -273,6 +273,7 @@ def test_lcbirrt_options_reject_out_of_range_values():
         (dict(latent_step=1.0), "latent_step"),
         (dict(fallback_replans=-1), "fallback_replans"),
         (dict(fallback_replans=2.5), "fallback_replans"),
+        (dict(rejection_radius=-0.1), "rejection_radius"),
     ):
         with pytest.raises(ValueError, match=match):
             LCBiRRTOptions(**bad)
@@ -300,3 +301,36 @@ def test_many_replans_hand_the_search_to_the_configuration_space_fallback(setup)
     assert not again.fallback and np.array_equal(
         again.path, paper.path
     )  # the default did not act on this run
+
+
+def test_the_rejection_memory_traps_steps_near_a_refused_node(setup):
+    """A node the exact check refused is remembered: a latent step within rejection_radius of
+    it is Trapped without a network query, one farther off is not; a query starts with an
+    empty memory, and planning with it still returns exactly verified paths."""
+    from lpo_planner.planning.cbirrt2 import Extend
+    from lpo_planner.planning.lcbirrt import LatentTree
+
+    scenario, _ = setup
+    problem, planner = _planner(setup, 3)
+    planner.options.rejection_radius = 0.1
+    planner.prepare(problem.condition)
+    z0 = planner._bound.encode(problem.start[None])[0]
+    tree = LatentTree(z0, problem.start)
+    u0 = tree.u[0]
+    direction = np.zeros_like(u0)
+    direction[0] = 1.0 if u0[0] < 0.5 else -1.0
+    target = u0 + 0.05 * direction  # within one latent_step (0.1): reached in one step
+    planner._rejected = [target + 0.02 * direction]
+    assert planner._extend_z(tree, target)[0] is Extend.TRAPPED
+    assert tree.size == 1  # nothing added
+
+    def step(memory):
+        planner._rejected = memory
+        return planner._extend_z(LatentTree(z0, problem.start), target)[0]
+
+    assert step([target + 0.5 * direction]) is step([])  # a far refusal changes nothing
+    planner.options.rejection_edges = True
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert result.status is PlanStatus.SOLVED, result.message
+    independent_check(scenario, problem, result.path)
+    assert len(planner._rejected) <= result.replans  # at most one refused node per replan

@@ -69,9 +69,15 @@ EXTRA_ROWS: tuple[PlannerRow, ...] = (
     PlannerRow(
         "lcbirrt_lpo_i5_geometry", "lcbirrt_lpo", (("interval", 5), ("validity_head", "geometry"))
     ),
+    PlannerRow(
+        "lcbirrt_lpo_i5_memory",
+        "lcbirrt_lpo",
+        (("interval", 5), ("rejection_radius", 0.1), ("rejection_edges", True)),
+    ),
 )
 """Rows run only when named by label: LCBiRRT-LPO with the geometry validity head
-(``networks.bundle.VALIDITY_HEADS``; the dual-arm model folders ship one)."""
+(``networks.bundle.VALIDITY_HEADS``; the dual-arm model folders ship one), and with the
+rejection memory (``LCBiRRTOptions.rejection_radius``)."""
 
 
 def select_rows(names: Sequence[str] | None) -> tuple[PlannerRow, ...]:

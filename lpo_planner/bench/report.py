@@ -319,7 +319,8 @@ def write_reports(result: BenchResult, machine: str, commit: str | None = None) 
         md.write_text(
             f"# {scenario}\n\n"
             f"- machine: {machine}\n- commit: {commit}\n"
-            f"- problems: {cfg.problems} (committed set of the tier, from index 0), "
+            f"- problems: the first {cfg.problems} of the tier's committed set (all of it "
+            "where it holds fewer), "
             f"seeds per problem: {cfg.seeds}, "
             f"time limit: {cfg.time_limit_s:g} s\n"
             "- times: planning = search + check + shortcut/timing, over successful runs; "

@@ -105,6 +105,12 @@ class LCBiRRTOptions(PlannerOptions):
             dropped and CBiRRT2 plans from start and goal for the rest of the time limit
             (``PlanResult.fallback`` says so). 0 disables it (the paper's algorithm); None takes
             the scenario's default, ``Scenario.fallback_replans``.
+        rejection_radius, rejection_edges: our addition, off by default (0). The latent
+            vectors of nodes that the exact check refused (and, with ``rejection_edges``, of
+            nodes whose edge it refused) are remembered for the query, and ConstrainedExtendZ
+            does not step within ``rejection_radius`` (Phi space, as ``latent_step``) of one:
+            where the validity network is wrong about a scene (one it never saw), the trees
+            otherwise regrow into the same refused region after every replan.
     """
 
     interval: int = 0
@@ -122,6 +128,8 @@ class LCBiRRTOptions(PlannerOptions):
     stuck_local_rad: float = 0.25
     p_stuck_local: float = 0.5
     fallback_replans: int | None = None
+    rejection_radius: float = 0.0
+    rejection_edges: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -130,6 +138,8 @@ class LCBiRRTOptions(PlannerOptions):
                 "stuck_ratio must be >= 0 and p_q_stuck in [0, 1], "
                 f"got {self.stuck_ratio}, {self.p_q_stuck}"
             )
+        if not self.rejection_radius >= 0:
+            raise ValueError(f"rejection_radius must be >= 0, got {self.rejection_radius}")
         if self.fallback_replans is not None and (
             int(self.fallback_replans) != self.fallback_replans or self.fallback_replans < 0
         ):
@@ -304,6 +314,7 @@ class LCBiRRT(Planner):
         self._bound_key: bytes | None = None
         self._latent_dim = models.cvae.latent_dim
         self._buffer = np.zeros((0, self._latent_dim))
+        self._rejected: list[np.ndarray] = []
 
     def prepare(self, condition: np.ndarray, deadline_s: float | None = None) -> None:
         """Bind the networks to this scene and condition (grid features encoded once)."""
@@ -328,7 +339,7 @@ class LCBiRRT(Planner):
 
     def _extend_z(self, tree: LatentTree, u_target: np.ndarray) -> tuple[Extend, int]:
         """ConstrainedExtendZ: one step of at most latent_step in Phi space, validity-net
-        checked."""
+        checked (and Trapped near a refused node, ``rejection_radius``)."""
         i_near = tree.nearest_u(u_target)
         diff = u_target - tree.u[i_near]
         dist = float(np.linalg.norm(diff))
@@ -337,6 +348,10 @@ class LCBiRRT(Planner):
         step = self.options.latent_step
         reached = dist <= step
         u_new = u_target if reached else tree.u[i_near] + diff * (step / dist)
+        if self._rejected and self.options.rejection_radius > 0:
+            gone = np.asarray(self._rejected)
+            if np.min(np.sum((gone - u_new) ** 2, axis=1)) < self.options.rejection_radius**2:
+                return Extend.TRAPPED, i_near
         z_new = ndtri(np.clip(u_new, 1e-9, 1 - 1e-9))
         if self._bound.valid_probability(z_new)[0] <= self.options.validity_threshold:
             return Extend.TRAPPED, i_near
@@ -500,6 +515,7 @@ class LCBiRRT(Planner):
                     if q is not None:
                         tree.set_z(i, z)
                 if q is None:
+                    self._rejected.append(tree.u[i].copy())
                     tree.delete_branch(i)
                     return i
                 tree.q[i] = q
@@ -509,6 +525,8 @@ class LCBiRRT(Planner):
                 if result.valid:
                     tree.set_edge(i, result.waypoints)
                 elif not (lpo and self._repair_edge(tree, p, i, ctx)):
+                    if self.options.rejection_edges:
+                        self._rejected.append(tree.u[i].copy())
                     tree.delete_branch(i)
                     return i
         return None
@@ -558,6 +576,7 @@ class LCBiRRT(Planner):
     def _search_trees(self, ctx: SearchContext) -> SearchOutcome:
         o, rng, bound = self.options, ctx.rng, self._bound
         self._buffer = np.zeros((0, self._latent_dim))  # no samples left from an earlier query
+        self._rejected = []
         z_start, z_goal = bound.encode(np.stack([ctx.start, ctx.goal]))
         t_a, t_b = LatentTree(z_start, ctx.start), LatentTree(z_goal, ctx.goal)
         a_is_start, reached_events = True, 0
