@@ -42,7 +42,13 @@ import numpy as np
 from lpo_planner.kinematics.constraints import project
 from lpo_planner.planning.geodesic import GEODESIC_MAX_STEP_RATIO, GEODESIC_STEP_RAD
 from lpo_planner.planning.profile import TimedChecker, timed_projection
-from lpo_planner.planning.result import PlanResult, PlanStatus, SearchProfile, path_length_rad
+from lpo_planner.planning.result import (
+    PlanResult,
+    PlanStatus,
+    SearchCounts,
+    SearchProfile,
+    path_length_rad,
+)
 from lpo_planner.planning.shortcut import shortcut_path
 from lpo_planner.planning.smoothing import smooth
 from lpo_planner.planning.timing import time_parameterize
@@ -130,8 +136,9 @@ class PlannerOptions:
 
 
 @dataclass
-class SearchStats:
-    """Counters a search fills in (copied into ``PlanResult``).
+class SearchStats(SearchCounts):
+    """Counters a search fills in (copied into ``PlanResult``), besides its time split and
+    counts (``SearchCounts``).
 
     Attributes:
         iterations: main-loop iterations.
@@ -142,13 +149,6 @@ class SearchStats:
         tree_sizes: nodes per tree (start tree, goal tree).
         fallback: the latent search gave way to its configuration-space fallback (LCBiRRT's
             ``fallback_replans``).
-        collision_time_s, collision_checks: exact (Coal) checks of the search and its lazy
-            checks: seconds and configurations (``profile.TimedChecker``).
-        projection_time_s, projections: projections onto the manifold: seconds and calls.
-        network_time_s, network_queries: network queries (batches) of the latent planners.
-        latent_edges, q_edges: edges of the found path whose node came from a latent step
-            (ConstrainedExtendZ, decoded) or from a configuration-space step
-            (ConstrainedExtendQ, LatentJump, a CBiRRT2 tree); 0 / 0 without a path.
     """
 
     iterations: int = 0
@@ -158,14 +158,6 @@ class SearchStats:
     check_time_s: float = 0.0
     tree_sizes: tuple[int, ...] = ()
     fallback: bool = False
-    collision_time_s: float = 0.0
-    collision_checks: int = 0
-    projection_time_s: float = 0.0
-    projections: int = 0
-    network_time_s: float = 0.0
-    network_queries: int = 0
-    latent_edges: int = 0
-    q_edges: int = 0
 
 
 @dataclass

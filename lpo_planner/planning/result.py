@@ -36,20 +36,20 @@ class PlanStatus(enum.Enum):
     """``Planner.cancel`` stopped the plan (e.g. the node is shutting down)."""
 
 
-@dataclass(frozen=True)
-class SearchProfile:
-    """Where the search's time went and what it did (``SearchStats``, filled by
-    ``planning.profile``'s timed checker, projection and networks): seconds and counts over the
-    search and its lazy path checks, post-processing excluded.
+@dataclass
+class SearchCounts:
+    """The time split and counts a search accumulates (``planning.profile``'s timed checker,
+    projection and networks fill them in): seconds and counts over the search and its lazy path
+    checks, post-processing excluded. ``SearchStats`` counts into them during a search,
+    ``SearchProfile`` reports them.
 
     Attributes:
         collision_time_s, collision_checks: exact Coal checks (configurations).
         projection_time_s, projections: Newton projections onto the manifold.
         network_time_s, network_queries: network batches (latent planners only).
-        latent_edges, q_edges: edges of the found path from latent steps and from
-            configuration-space steps (0 / 0 without a path).
-        lazy_check_time_s: of the search, the time in lazy path checks (the rest of
-            ``PlanResult.check_time_s`` is the final verification).
+        latent_edges, q_edges: edges of the found path whose node came from a latent step
+            (ConstrainedExtendZ, decoded) or from a configuration-space step
+            (ConstrainedExtendQ, LatentJump, a CBiRRT2 tree); 0 / 0 without a path.
     """
 
     collision_time_s: float = 0.0
@@ -60,12 +60,20 @@ class SearchProfile:
     network_queries: int = 0
     latent_edges: int = 0
     q_edges: int = 0
+
+
+@dataclass
+class SearchProfile(SearchCounts):
+    """Where the search's time went and what it did (``SearchCounts``), with
+    ``lazy_check_time_s``: of the search, the time in lazy path checks (the rest of
+    ``PlanResult.check_time_s`` is the final verification)."""
+
     lazy_check_time_s: float = 0.0
 
     @classmethod
     def of(cls, stats) -> SearchProfile:
-        """The profile fields of a ``SearchStats``."""
-        names = [f.name for f in fields(cls) if f.name != "lazy_check_time_s"]
+        """The profile of a ``SearchStats``."""
+        names = [f.name for f in fields(SearchCounts)]
         return cls(**{n: getattr(stats, n) for n in names}, lazy_check_time_s=stats.check_time_s)
 
 

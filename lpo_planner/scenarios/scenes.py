@@ -207,6 +207,30 @@ def sample_endpoint(
     return None
 
 
+def random_condition(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
+    """A condition drawn uniformly within the scenario's bounds (its default without one)."""
+    if scenario.condition_dim:
+        return rng.uniform(
+            scenario.constraint.condition_lower, scenario.constraint.condition_upper
+        )
+    return scenario.constraint.default_condition.copy()
+
+
+def sample_endpoints(
+    scenario: Scenario, c, start_region, goal_region, free: CollisionChecker, rng
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A start in ``start_region`` and a goal in ``goal_region`` ((lo, hi) of the held point,
+    metres), both valid under ``free`` (``sample_endpoint``); None when either cannot be drawn.
+    On the dual arm the goal is projected from the start, so both lie in one inverse-kinematics
+    branch (from independent random starts about half the pairs were disconnected)."""
+    start = sample_endpoint(scenario, c, *start_region, free, rng)
+    if start is None:
+        return None
+    near = start if scenario.dual_arm else None
+    goal = sample_endpoint(scenario, c, *goal_region, free, rng, near=near)
+    return None if goal is None else (start, goal)
+
+
 def direct_geodesic(scenario: Scenario, checker: CollisionChecker, c, a, b):
     """The discrete geodesic from a to b on the scenario's manifold under ``checker``
     (``geodesic.motion_valid``); ``Problem.direct_path_collides`` is ``not .valid``."""
@@ -227,23 +251,12 @@ def make_problem(scenario: Scenario, seed: int, max_attempts: int = 20) -> Probl
     rng = scene_rng(scenario.name, seed)
     (s_lo, s_hi), (g_lo, g_hi) = _endpoint_regions(scenario)
     for _ in range(max_attempts):
-        c = (
-            rng.uniform(scenario.constraint.condition_lower, scenario.constraint.condition_upper)
-            if scenario.condition_dim
-            else scenario.constraint.default_condition.copy()
-        )
+        c = random_condition(scenario, rng)
         free = scenario.collision_checker(c)
-        start = sample_endpoint(scenario, c, s_lo, s_hi, free, rng)
-        # Dual arm: the goal is projected from the start, so both lie in one inverse-kinematics
-        # branch (from independent random starts about half the pairs were disconnected).
-        near = start if scenario.dual_arm else None
-        goal = (
-            sample_endpoint(scenario, c, g_lo, g_hi, free, rng, near=near)
-            if start is not None
-            else None
-        )
-        if start is None or goal is None:
+        ends = sample_endpoints(scenario, c, (s_lo, s_hi), (g_lo, g_hi), free, rng)
+        if ends is None:
             continue
+        start, goal = ends
         boxes: list[Box] = []
         c_lo, c_hi = _clutter_region(scenario)
         if scenario.dual_arm:

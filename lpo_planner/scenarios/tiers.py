@@ -38,7 +38,8 @@ from lpo_planner.scenarios.scenes import (
     build_scene,
     direct_geodesic,
     held_point,
-    sample_endpoint,
+    random_condition,
+    sample_endpoints,
     scene_rng,
 )
 from lpo_planner.world.geometry import Box
@@ -227,22 +228,13 @@ def make_tier_problem(scenario: Scenario, tier: str, seed: int, max_attempts: in
     (s_lo, s_hi), (g_lo, g_hi) = _regions(scenario, tier)
     boxes_of = _hard_boxes if tier == "hard" else _foreign_boxes
     for _ in range(max_attempts):
-        c = (
-            rng.uniform(scenario.constraint.condition_lower, scenario.constraint.condition_upper)
-            if scenario.condition_dim
-            else scenario.constraint.default_condition.copy()
-        )
+        c = random_condition(scenario, rng)
         structure = _structure(scenario, tier, rng)
         free = scenario.collision_checker(c, structure)
-        start = sample_endpoint(scenario, c, s_lo, s_hi, free, rng)
-        near = start if scenario.dual_arm else None
-        goal = (
-            sample_endpoint(scenario, c, g_lo, g_hi, free, rng, near=near)
-            if start is not None
-            else None
-        )
-        if start is None or goal is None:
+        ends = sample_endpoints(scenario, c, (s_lo, s_hi), (g_lo, g_hi), free, rng)
+        if ends is None:
             continue
+        start, goal = ends
         boxes = [*structure, *boxes_of(scenario, c, start, goal, rng, free)]
         scene = build_scene(scenario, seed, boxes)
         direct = direct_geodesic(scenario, scenario.collision_checker(c, boxes), c, start, goal)
