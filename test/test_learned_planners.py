@@ -320,12 +320,12 @@ def test_the_rejection_memory_traps_steps_near_a_refused_node(setup):
     direction = np.zeros_like(u0)
     direction[0] = 1.0 if u0[0] < 0.5 else -1.0
     target = u0 + 0.05 * direction  # within one latent_step (0.1): reached in one step
-    planner._rejected = [target + 0.02 * direction]
+    planner._rejected = np.array([target + 0.02 * direction])
     assert planner._extend_z(tree, target)[0] is Extend.TRAPPED
     assert tree.size == 1  # nothing added
 
     def step(memory):
-        planner._rejected = memory
+        planner._rejected = np.array(memory).reshape(-1, len(u0))
         return planner._extend_z(LatentTree(z0, problem.start), target)[0]
 
     assert step([target + 0.5 * direction]) is step([])  # a far refusal changes nothing

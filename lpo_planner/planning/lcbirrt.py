@@ -314,7 +314,7 @@ class LCBiRRT(Planner):
         self._bound_key: bytes | None = None
         self._latent_dim = models.cvae.latent_dim
         self._buffer = np.zeros((0, self._latent_dim))
-        self._rejected: list[np.ndarray] = []
+        self._rejected = np.zeros((0, self._latent_dim))  # refused nodes' u, this query
 
     def prepare(self, condition: np.ndarray, deadline_s: float | None = None) -> None:
         """Bind the networks to this scene and condition (grid features encoded once)."""
@@ -348,10 +348,9 @@ class LCBiRRT(Planner):
         step = self.options.latent_step
         reached = dist <= step
         u_new = u_target if reached else tree.u[i_near] + diff * (step / dist)
-        if self._rejected and self.options.rejection_radius > 0:
-            gone = np.asarray(self._rejected)
-            if np.min(np.sum((gone - u_new) ** 2, axis=1)) < self.options.rejection_radius**2:
-                return Extend.TRAPPED, i_near
+        radius = self.options.rejection_radius
+        if len(self._rejected) and np.min(np.sum((self._rejected - u_new) ** 2, 1)) < radius**2:
+            return Extend.TRAPPED, i_near
         z_new = ndtri(np.clip(u_new, 1e-9, 1 - 1e-9))
         if self._bound.valid_probability(z_new)[0] <= self.options.validity_threshold:
             return Extend.TRAPPED, i_near
@@ -500,6 +499,11 @@ class LCBiRRT(Planner):
         tree.set_edge(i, last)
         return True
 
+    def _remember_refused(self, tree: LatentTree, i: int) -> None:
+        """Add node i's u to the rejection memory (``rejection_radius``; nothing when off)."""
+        if self.options.rejection_radius > 0:
+            self._rejected = np.vstack([self._rejected, tree.u[i]])
+
     def _check_path(
         self, tree: LatentTree, i_end: int, lpo: bool, ctx: SearchContext
     ) -> int | None:
@@ -515,7 +519,7 @@ class LCBiRRT(Planner):
                     if q is not None:
                         tree.set_z(i, z)
                 if q is None:
-                    self._rejected.append(tree.u[i].copy())
+                    self._remember_refused(tree, i)
                     tree.delete_branch(i)
                     return i
                 tree.q[i] = q
@@ -526,7 +530,7 @@ class LCBiRRT(Planner):
                     tree.set_edge(i, result.waypoints)
                 elif not (lpo and self._repair_edge(tree, p, i, ctx)):
                     if self.options.rejection_edges:
-                        self._rejected.append(tree.u[i].copy())
+                        self._remember_refused(tree, i)
                     tree.delete_branch(i)
                     return i
         return None
@@ -576,7 +580,7 @@ class LCBiRRT(Planner):
     def _search_trees(self, ctx: SearchContext) -> SearchOutcome:
         o, rng, bound = self.options, ctx.rng, self._bound
         self._buffer = np.zeros((0, self._latent_dim))  # no samples left from an earlier query
-        self._rejected = []
+        self._rejected = np.zeros((0, self._latent_dim))
         z_start, z_goal = bound.encode(np.stack([ctx.start, ctx.goal]))
         t_a, t_b = LatentTree(z_start, ctx.start), LatentTree(z_goal, ctx.goal)
         a_is_start, reached_events = True, 0

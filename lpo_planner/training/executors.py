@@ -19,6 +19,7 @@ worker runs a unit, and when, does not change the data.
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing
 import os
 import socket
@@ -124,17 +125,14 @@ class RayExecutor:
     def imap_unordered(self, fn: Callable[[Any], Any], jobs: Iterable) -> Iterator:
         ray = self._ray
         todo = iter(jobs)
-        window = IN_FLIGHT_PER_CPU * self.cpus
-        pending = []
-        for job in todo:
-            pending.append(self._task.remote(*self._init, fn, job))
-            if len(pending) >= window:
-                break
+
+        def submit(n: int) -> list:
+            return [self._task.remote(*self._init, fn, job) for job in itertools.islice(todo, n)]
+
+        pending = submit(IN_FLIGHT_PER_CPU * self.cpus)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
-            for job in todo:
-                pending.append(self._task.remote(*self._init, fn, job))
-                break
+            pending += submit(1)
             yield ray.get(done[0])
 
     def close(self) -> None:
