@@ -40,6 +40,7 @@ data_files = [
 for pattern, dest in (
     ("config/*.yaml", "config"),
     ("config/training/*.yaml", "config/training"),
+    ("config/scenarios/*.yaml", "config/scenarios"),
     ("launch/*.py", "launch"),
 ):
     if _files(pattern):

@@ -141,7 +141,7 @@ def test_plans_every_scenario_and_publishes_the_trajectory(node, scenarios, name
     ):
         client.spin_for(0.05)
     markers = client.markers[-1].markers
-    arms = 2 if s.dual_arm else 1
+    arms = len(s.robot.ee_frames)
     assert [m.ns for m in markers[1 : 1 + arms]] == ["ee_path"] * arms
     assert {m.ns for m in markers[1 + arms :]} == {"held_object"} and len(markers) > 1 + arms
     # the end-effector path starts at the start configuration's hand position

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from path_checks import independent_check
 
-from lpo_planner.kinematics.robot import panda_acceleration_limits
 from lpo_planner.planning import (
     PLANNERS,
     PlanStatus,
@@ -285,7 +284,7 @@ def test_precomputed_graph_solves_and_reads_a_stored_set(orientation, tmp_path):
 
 def test_time_parameterisation_limits_and_scaling():
     vmax = np.full(7, 2.0)
-    amax = panda_acceleration_limits(7)
+    amax = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])  # the Panda's, rad/s^2
     line = np.linspace(0.0, 1.0, 41)[:, None] * np.eye(7)[1]  # joint 2 alone, a = 7.5 rad/s^2
     traj = time_parameterize(line, vmax, amax)
     assert traj.check_limits()
@@ -332,7 +331,7 @@ def test_time_parameterisation_passes_match_the_plain_u_bounds():
         curvature = rng.normal(0.0, 2.0, q.shape)
         x_max = rng.uniform(0.5, 5.0, len(q))
         x_max[[0, -1]] = 0.0
-        amax = panda_acceleration_limits(nq)
+        amax = np.resize([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0], nq)
         fast = timing._profile(ds, x_max, timing._u_bound_lines(tangent, curvature, amax))
         assert np.allclose(
             fast, plain_profile(ds, tangent, curvature, x_max, amax), rtol=1e-12, atol=1e-12

@@ -52,7 +52,7 @@ def test_most_direct_paths_collide(scenario):
 
 
 def test_dual_arm_tray_moves_between_tables(scenario):
-    if not scenario.dual_arm:
+    if not scenario.holds_tray:
         pytest.skip("single arm")
     from lpo_planner.kinematics.constraints import tray_placement
 

@@ -2,7 +2,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lpo_planner.kinematics.robot import DUAL_ARM_BASES_M, load_dual_panda, ready_configuration
+from lpo_planner.kinematics.robot import load_dual_panda, ready_configuration
+from lpo_planner.scenarios.catalog import scenario_spec
 
 
 def test_single_arm_model(panda):
@@ -25,8 +26,9 @@ def test_dual_fk_is_single_fk_moved_by_base(panda, dual_panda):
     for _ in range(20):
         ql, qr = panda.random_configurations(rng, 2)
         left, right = dual_panda.ee_poses(np.concatenate([ql, qr]))
-        for pose, q, side in ((left, ql, "left"), (right, qr, "right")):
-            base = pin.SE3(np.eye(3), np.array(DUAL_ARM_BASES_M[side]))
+        arms = scenario_spec("panda_dual").robot.arms
+        for pose, q, arm in ((left, ql, arms[0]), (right, qr, arms[1])):
+            base = pin.SE3(np.eye(3), np.array(arm.base_xyz_m))
             expected = base * panda.ee_poses(q)[0]
             assert np.allclose(pose.homogeneous, expected.homogeneous, atol=1e-12)
 

@@ -19,7 +19,6 @@ from lpo_planner.scenarios.definitions import load_scenario
 from lpo_planner.scenarios.problems import load_problem
 from lpo_planner.scenarios.tiers import (
     TIER_SEED_BASE,
-    UPPER_SHELF,
     check_tier,
     make_tier_problem,
     tier_scenario,
@@ -54,7 +53,13 @@ def test_a_hard_single_arm_scene_is_a_two_compartment_shelf_with_windows():
     base = load_scenario("panda_orientation")
     p = make_tier_problem(base, "hard", TIER_SEED_BASE["hard"] + 1)
     _valid_endpoints(base, p)
-    assert all(any(b is u or b == u for b in p.scene.boxes) for u in UPPER_SHELF)
+    upper = [s for s in base.spec.hard.structure if hasattr(s, "center_m")]  # the upper board
+    assert len(upper) == 3
+    for u in upper:
+        assert any(
+            np.allclose(b.center_m, u.center_m) and np.allclose(b.size_m, u.size_m)
+            for b in p.scene.boxes
+        )
     panels = [b for b in p.scene.boxes if abs(b.center_m[0] - 0.44) < 1e-9]
     assert len(panels) >= 4  # each front panel: the pieces around its window
     # the cup starts under the fixture's board and ends between the two boards

@@ -1,6 +1,6 @@
 """Manifold constraints h(q, c) = 0 with analytic Jacobians, and Newton-Raphson projection.
 
-Three constraints, one per scenario (paper section V-A):
+The paper's three constraints (section V-A), the row types of a scenario file's ``constraint``:
 
 * ``OrientationConstraint`` (2 rows): one axis of a frame stays along a fixed world axis.
 * ``ClosedChainConstraint`` (6 rows): the two hands hold a tray of condition c = (d1, d2, th).
@@ -237,14 +237,33 @@ class ClosedChainConstraint(Constraint):
     condition_upper = TRAY_CONDITION_UPPER
     default_condition = np.array([0.4, 0.06, np.pi / 4])
 
-    def __init__(self, robot: RobotModel) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        frames: tuple[str, str] | None = None,
+        condition_lower=None,
+        condition_upper=None,
+        default_condition=None,
+    ) -> None:
+        """``frames``: the left and right hand frames (default: the robot's two TCP frames);
+        the condition bounds and default default to the class's (``TRAY_CONDITION_*``)."""
         super().__init__(robot)
-        if len(robot.ee_frame_ids) != 2:
-            raise ValueError(
-                "a closed chain needs a robot with two hands, "
-                f"{robot.name} has {len(robot.ee_frame_ids)}"
-            )
-        self.left_id, self.right_id = robot.ee_frame_ids
+        if frames is None:
+            if len(robot.ee_frame_ids) != 2:
+                raise ValueError(
+                    "a closed chain needs a robot with two hands, "
+                    f"{robot.name} has {len(robot.ee_frame_ids)}"
+                )
+            self.left_id, self.right_id = robot.ee_frame_ids
+        else:
+            self.left_id, self.right_id = (robot.model.getFrameId(f) for f in frames)
+        for name, value in (
+            ("condition_lower", condition_lower),
+            ("condition_upper", condition_upper),
+            ("default_condition", default_condition),
+        ):
+            if value is not None:
+                setattr(self, name, np.asarray(value, dtype=float))
         self._batch = BatchKinematics(
             robot.model, [self.left_id, self.right_id]
         )  # values_and_jacobians
@@ -312,8 +331,8 @@ class ClosedChainLevelConstraint(ClosedChainConstraint):
 
     dim = 8
 
-    def __init__(self, robot: RobotModel) -> None:
-        super().__init__(robot)
+    def __init__(self, robot: RobotModel, *args, **kwargs) -> None:
+        super().__init__(robot, *args, **kwargs)
         self._basis = _basis_with_last(np.array([0.0, 0.0, 1.0]))
 
     def value_and_jacobian(self, q, c):

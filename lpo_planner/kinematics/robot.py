@@ -1,19 +1,18 @@
-"""Franka Panda robot models (single arm, dual arm) built with Pinocchio.
+"""Robot models built with Pinocchio from a scenario file's robot section.
 
-The URDF and SRDF come from the ``example-robot-data`` distribution (the Franka Panda arms of
-the paper's section V-A). The fingers are held open at 0.0325 m each and become fixed joints, so
-the configuration is the 7 arm joints (single arm) or ``[left arm (7), right arm (7)]`` (dual arm),
-in radians.
+``load_robot`` turns a ``scenarios.spec.RobotSpec`` into a ``RobotModel``: the URDF with its
+locked joints made fixed (at their values), one copy per arm with the arm's prefix on every link
+and joint name, each arm's base placed in the world, optionally on a base box; the SRDF's
+disabled collision pairs (per arm) removed. The configuration is the arms' planning joints, arm
+after arm, in radians. Geometry: the URDF's collision meshes (``RobotModel.geometry``, for Coal)
+and the envelope URDF's capsule primitives (``RobotModel.collision_urdf``), from which the sphere
+envelope is built (``lpo_planner.world.envelope``).
 
-Geometry: Coal-ready collision meshes of ``panda.urdf`` (``RobotModel.geometry``) and the
-capsule primitives of ``panda_collision.urdf`` from which the sphere envelope is built
-(``lpo_planner.world.envelope``).
+``load_panda`` and ``load_dual_panda`` are the robots of the shipped Panda scenarios.
 """
 
 from __future__ import annotations
 
-import functools
-import importlib.metadata
 import math
 import xml.etree.ElementTree as ET
 from collections import Counter
@@ -24,81 +23,40 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-FINGER_OPENING_M = 0.0325
-"""Opening of each finger, metres (fixed)."""
+from lpo_planner.scenarios.spec import RobotSpec, ScenarioFileError
 
-ARM_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
-HAND_TCP = "panda_hand_tcp"
-
-DUAL_BASE_BOX_M = (0.3, 0.9, 1.0)
-"""Size of the dual-arm base box centred at the origin, metres."""
-DUAL_ARM_BASES_M = {"left": (0.0, 0.3, 0.5), "right": (0.0, -0.3, 0.5)}
-"""Base position of each arm of the dual-arm robot, metres, no rotation."""
-
-PANDA_ACCELERATION_LIMITS_RAD_S2 = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
-"""Franka Panda joint acceleration limits, rad/s^2 (Franka's datasheet), joints 1 to 7. The URDF
-carries position and velocity limits only, so these come from here."""
+BASE_BOX_LINK = "base_box"
+"""Name of the link of ``RobotSpec.base_box_m`` (at the world origin)."""
 
 
-PANDA_JERK_LIMIT_RAD_S3 = 7500.0
-"""Franka Panda joint jerk limit, rad/s^3 (Franka's datasheet), the same for joints 1 to 7."""
+def _floats(text: str | None, default: str = "0 0 0") -> np.ndarray:
+    return np.array([float(v) for v in (text or default).split()])
 
 
-def panda_acceleration_limits(nq: int) -> np.ndarray:
-    """Acceleration limits for one (nq = 7) or two (nq = 14) Pandas, shape (nq,), rad/s^2."""
-    if nq <= 0 or nq % 7:
-        raise ValueError(f"a Panda robot has 7 joints per arm, got nq = {nq}")
-    return np.tile(PANDA_ACCELERATION_LIMITS_RAD_S2, nq // 7)
-
-
-@dataclass(frozen=True)
-class PandaFiles:
-    """Locations of the Panda description files inside ``example-robot-data``."""
-
-    urdf: Path
-    collision_urdf: Path
-    srdf: Path
-    package_dir: Path
-    """The ``share`` folder that ``package://example-robot-data/...`` URIs resolve against."""
-
-
-@functools.lru_cache(maxsize=1)
-def panda_files() -> PandaFiles:
-    """Find the Panda URDF/SRDF through the installed distribution's file list."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover - install error
-        raise RuntimeError(
-            "example-robot-data is not installed (pip install example-robot-data)"
-        ) from exc
-    found: dict[str, Path] = {}
-    for f in dist.files or []:
-        name = str(f).replace("\\", "/")
-        if name.endswith("panda_description/urdf/panda.urdf"):
-            found["urdf"] = Path(dist.locate_file(f))
-        elif name.endswith("panda_description/urdf/panda_collision.urdf"):
-            found["collision_urdf"] = Path(dist.locate_file(f))
-        elif name.endswith("panda_description/srdf/panda.srdf"):
-            found["srdf"] = Path(dist.locate_file(f))
-    missing = {"urdf", "collision_urdf", "srdf"} - set(found)
-    if missing:
-        raise RuntimeError(f"example-robot-data lacks the Panda files: {sorted(missing)}")
-    # .../share/example-robot-data/robots/panda_description/urdf/panda.urdf -> .../share
-    package_dir = found["urdf"].parents[4]
-    return PandaFiles(package_dir=package_dir, **found)
-
-
-def _fix_fingers(root: ET.Element) -> None:
-    """Turn the prismatic finger joints into fixed joints at the open position (in place)."""
+def _lock_joints(root: ET.Element, locked: dict[str, float]) -> None:
+    """Turn the ``locked`` joints into fixed joints at their values (in place): a prismatic
+    joint's origin moves by value * axis (m), a revolute one's turns by value about its axis
+    (rad)."""
     for joint in root.findall("joint"):
-        if joint.get("type") != "prismatic":
+        name = joint.get("name")
+        if name not in locked:
             continue
-        axis = np.array([float(v) for v in joint.find("axis").get("xyz").split()])
+        kind = joint.get("type")
+        axis_el = joint.find("axis")
+        axis = _floats(axis_el.get("xyz") if axis_el is not None else None, "1 0 0")
         origin = joint.find("origin")
-        xyz = np.array([float(v) for v in origin.get("xyz").split()]) + FINGER_OPENING_M * axis
-        origin.set("xyz", " ".join(f"{v:.6g}" for v in xyz))
+        if origin is None:
+            origin = ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
+        if kind == "prismatic":
+            xyz = _floats(origin.get("xyz")) + locked[name] * axis
+            origin.set("xyz", " ".join(f"{v:.6g}" for v in xyz))
+        elif kind in ("revolute", "continuous"):
+            rpy = _floats(origin.get("rpy"))
+            turn = pin.AngleAxis(locked[name], axis / np.linalg.norm(axis)).matrix()
+            rot = pin.rpy.rpyToMatrix(*rpy) @ turn
+            origin.set("rpy", " ".join(f"{v:.9g}" for v in pin.rpy.matrixToRpy(rot)))
         joint.set("type", "fixed")
-        for tag in ("axis", "limit", "mimic", "safety_controller", "dynamics"):
+        for tag in ("axis", "limit", "mimic", "safety_controller", "dynamics", "calibration"):
             for el in joint.findall(tag):
                 joint.remove(el)
 
@@ -112,7 +70,16 @@ def _prefix_names(root: ET.Element, prefix: str) -> None:
             el.set("link", prefix + el.get("link"))
 
 
-def _srdf_disabled_pairs(srdf: Path, prefix: str = "") -> list[tuple[str, str]]:
+def _root_link(root: ET.Element) -> str:
+    """The link of a URDF that is no joint's child."""
+    children = {j.find("child").get("link") for j in root.findall("joint")}
+    roots = [el.get("name") for el in root.findall("link") if el.get("name") not in children]
+    return roots[0]
+
+
+def _srdf_disabled_pairs(srdf: Path | None, prefix: str = "") -> list[tuple[str, str]]:
+    if srdf is None:
+        return []
     root = ET.parse(srdf).getroot()
     return [
         (prefix + d.get("link1"), prefix + d.get("link2"))
@@ -124,42 +91,58 @@ def _xyz(v) -> str:
     return " ".join(f"{float(x):.9g}" for x in v)
 
 
-def single_arm_urdf(collision: bool = False) -> str:
-    """URDF text of one Panda with fixed open fingers (``collision``: the capsule variant)."""
-    files = panda_files()
-    root = ET.parse(files.collision_urdf if collision else files.urdf).getroot()
-    _fix_fingers(root)
-    return ET.tostring(root, encoding="unicode")
+def _parse(path: Path, source: Path, key: str) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ScenarioFileError(source, key, f"{path.name} does not load ({exc})") from None
 
 
-def dual_arm_urdf(collision: bool = False) -> str:
-    """URDF text of the dual-arm robot (scenarios 2 and 3): base box, left arm then right arm.
+def robot_urdf(spec: RobotSpec, source: Path, envelope: bool = False) -> str:
+    """URDF text of the robot of ``spec`` (``envelope``: from the envelope URDF).
 
-    Link and joint names get the prefixes ``left_`` and ``right_``. The tree order (left first)
-    makes Pinocchio order the configuration as ``[left (7), right (7)]``.
+    One arm without a prefix, base offset or base box is the URDF itself (locked joints fixed).
+    Otherwise a ``world`` link carries the base box (if any) and each arm in order, its names
+    prefixed and its root link placed at the arm's base; the tree order makes Pinocchio order
+    the configuration arm after arm.
     """
-    files = panda_files()
-    robot = ET.Element("robot", name="dual_panda")
+    path, key = (
+        (spec.envelope_urdf, "robot.envelope_urdf") if envelope else (spec.urdf, "robot.urdf")
+    )
+    locked = dict(spec.locked_joints)
+    (only,) = spec.arms if len(spec.arms) == 1 else (None,)
+    if (
+        only is not None
+        and not only.prefix
+        and not any(only.base_xyz_m)
+        and spec.base_box_m is None
+    ):
+        root = _parse(path, source, key)
+        _lock_joints(root, locked)
+        return ET.tostring(root, encoding="unicode")
+    robot = ET.Element("robot", name=spec.name)
     ET.SubElement(robot, "link", name="world")
-    base = ET.SubElement(robot, "link", name="dual_base")
-    col = ET.SubElement(base, "collision")
-    ET.SubElement(col, "origin", xyz="0 0 0", rpy="0 0 0")
-    ET.SubElement(ET.SubElement(col, "geometry"), "box", size=_xyz(DUAL_BASE_BOX_M))
-    j = ET.SubElement(robot, "joint", name="dual_base_joint", type="fixed")
-    ET.SubElement(j, "parent", link="world")
-    ET.SubElement(j, "child", link="dual_base")
-    ET.SubElement(j, "origin", xyz="0 0 0", rpy="0 0 0")
-    for side in ("left", "right"):
-        arm = ET.parse(files.collision_urdf if collision else files.urdf).getroot()
-        _fix_fingers(arm)
-        _prefix_names(arm, f"{side}_")
-        for el in list(arm):
+    if spec.base_box_m is not None:
+        base = ET.SubElement(robot, "link", name=BASE_BOX_LINK)
+        col = ET.SubElement(base, "collision")
+        ET.SubElement(col, "origin", xyz="0 0 0", rpy="0 0 0")
+        ET.SubElement(ET.SubElement(col, "geometry"), "box", size=_xyz(spec.base_box_m))
+        j = ET.SubElement(robot, "joint", name=f"{BASE_BOX_LINK}_joint", type="fixed")
+        ET.SubElement(j, "parent", link="world")
+        ET.SubElement(j, "child", link=BASE_BOX_LINK)
+        ET.SubElement(j, "origin", xyz="0 0 0", rpy="0 0 0")
+    for arm in spec.arms:
+        tree = _parse(path, source, key)
+        _lock_joints(tree, locked)
+        arm_root = arm.prefix + _root_link(tree)
+        _prefix_names(tree, arm.prefix)
+        for el in list(tree):
             if el.tag in ("link", "joint"):
                 robot.append(el)
-        j = ET.SubElement(robot, "joint", name=f"{side}_mount_joint", type="fixed")
+        j = ET.SubElement(robot, "joint", name=f"{arm.prefix}mount_joint", type="fixed")
         ET.SubElement(j, "parent", link="world")
-        ET.SubElement(j, "child", link=f"{side}_panda_link0")
-        ET.SubElement(j, "origin", xyz=_xyz(DUAL_ARM_BASES_M[side]), rpy="0 0 0")
+        ET.SubElement(j, "child", link=arm_root)
+        ET.SubElement(j, "origin", xyz=_xyz(arm.base_xyz_m), rpy="0 0 0")
     return ET.tostring(robot, encoding="unicode")
 
 
@@ -168,7 +151,7 @@ class RobotModel:
     """A Pinocchio kinematic model with its collision meshes and limits.
 
     Attributes:
-        name: ``"panda"`` or ``"dual_panda"``.
+        name: the robot's name (``RobotSpec.name``).
         model: Pinocchio model; ``nq == nv`` (revolute joints only).
         geometry: collision ``GeometryModel`` (meshes), with the SRDF pairs already removed.
         joint_names: configuration order, length ``nq``.
@@ -177,10 +160,12 @@ class RobotModel:
         acceleration_limit_rad_s2: joint acceleration limits, shape (nq,) (the time
             parameterisation's bounds).
         jerk_limit_rad_s3: joint jerk limits, shape (nq,) (the smoothed trajectory's bounds).
-        ee_frames: end-effector (hand TCP) frame names, one per arm (left first).
+        ee_frames: end-effector (TCP) frame names, one per arm, in arm order.
         urdf: the URDF text the model was built from.
         collision_urdf: the capsule-primitive URDF text (same link names), for the envelope.
         disabled_pairs: link-name pairs excluded from self-collision checks.
+        ready_rad: a collision-free rest configuration, shape (nq,).
+        grasp_links: per arm, the links a held object may touch.
     """
 
     name: str
@@ -196,6 +181,8 @@ class RobotModel:
     urdf: str
     collision_urdf: str
     disabled_pairs: list[tuple[str, str]] = field(default_factory=list)
+    ready_rad: np.ndarray | None = None
+    grasp_links: tuple[tuple[str, ...], ...] = ()
 
     def __post_init__(self) -> None:
         self.data = self.model.createData()
@@ -203,7 +190,7 @@ class RobotModel:
 
     @property
     def nq(self) -> int:
-        """Number of configuration variables (7 or 14)."""
+        """Number of configuration variables."""
         return self.model.nq
 
     def check_configuration(self, q: np.ndarray, what: str = "q") -> np.ndarray:
@@ -240,22 +227,86 @@ class RobotModel:
         return [pin.SE3(self.data.oMf[i]) for i in self.ee_frame_ids]
 
 
-def _build(
-    name: str, urdf: str, collision_urdf: str, ee_frames: list[str], disabled
-) -> RobotModel:
-    files = panda_files()
-    model = pin.buildModelFromXML(urdf)
-    geometry = pin.buildGeomFromUrdfString(
-        model, urdf, pin.GeometryType.COLLISION, None, [str(files.package_dir)]
-    )
+def load_robot(spec: RobotSpec, source: Path) -> RobotModel:
+    """Build the robot of a scenario file (``source``, named in errors).
+
+    Raises:
+        ScenarioFileError: a URDF that does not load, a planning joint, TCP frame or grasp link
+            missing from it, a movable joint neither planned nor locked, planning joints out of
+            the URDF's order, or a model with joints other than one-variable ones.
+    """
+
+    def fail(key: str, reason: str) -> ScenarioFileError:
+        return ScenarioFileError(source, key, reason)
+
+    urdf, collision_urdf = robot_urdf(spec, source), robot_urdf(spec, source, envelope=True)
+    try:
+        model = pin.buildModelFromXML(urdf)
+        geometry = pin.buildGeomFromUrdfString(
+            model, urdf, pin.GeometryType.COLLISION, None, [str(d) for d in spec.package_dirs]
+        )
+    except (RuntimeError, ValueError) as exc:
+        raise fail("robot.urdf", f"{spec.urdf.name} does not load ({exc})") from None
     joint_names = [model.names[i] for i in range(1, model.njoints)]
-    assert model.nq == model.nv == len(joint_names), "the Panda models have revolute joints only"
+    expected = [arm.prefix + j for arm in spec.arms for j in spec.planning_joints]
+    missing = [j for j in expected if j not in joint_names]
+    if missing:
+        raise fail("robot.planning_joints", f"no joint {missing[0]!r} in {spec.urdf.name}")
+    extra = [j for j in joint_names if j not in expected]
+    if extra:
+        raise fail(
+            "robot.locked_joints", f"joint {extra[0]!r} is movable but neither planned nor locked"
+        )
+    if joint_names != expected:
+        raise fail("robot.planning_joints", f"must follow the URDF's tree order {joint_names}")
+    if model.nq != len(joint_names) or model.nv != len(joint_names):
+        raise fail("robot.planning_joints", "only one-variable joints (revolute, prismatic)")
+    for i, arm in enumerate(spec.arms):
+        if not model.existFrame(arm.prefix + arm.tcp_frame):
+            raise fail(f"robot.arms[{i}].tcp_frame", f"no frame {arm.tcp_frame!r} in the URDF")
+    body = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    for link in spec.grasp_links:
+        if spec.arms[0].prefix + link not in body:
+            raise fail("robot.grasp_links", f"no link {link!r} in the URDF")
+    disabled = [p for arm in spec.arms for p in _srdf_disabled_pairs(spec.srdf, arm.prefix)]
+    if spec.base_box_m is not None:  # each arm's base link stands on the box
+        arm_root = _root_link(_parse(spec.urdf, source, "robot.urdf"))
+        disabled += [(BASE_BOX_LINK, arm.prefix + arm_root) for arm in spec.arms]
+    _remove_pairs(model, geometry, disabled)
+    arms = len(spec.arms)
+    return RobotModel(
+        name=spec.name,
+        model=model,
+        geometry=geometry,
+        joint_names=joint_names,
+        lower_rad=model.lowerPositionLimit.copy(),
+        upper_rad=model.upperPositionLimit.copy(),
+        velocity_limit_rad_s=model.velocityLimit.copy(),
+        acceleration_limit_rad_s2=np.tile(spec.acceleration_limits_rad_s2, arms),
+        jerk_limit_rad_s3=np.tile(np.asarray(spec.jerk_limits_rad_s3, dtype=float), arms),
+        ee_frames=[arm.prefix + arm.tcp_frame for arm in spec.arms],
+        urdf=urdf,
+        collision_urdf=collision_urdf,
+        disabled_pairs=disabled,
+        ready_rad=np.tile(spec.ready_rad, arms),
+        grasp_links=tuple(
+            tuple(
+                f.name
+                for f in model.frames
+                if f.type == pin.FrameType.BODY
+                and f.name in {arm.prefix + link for link in spec.grasp_links}
+            )
+            for arm in spec.arms
+        ),
+    )
+
+
+def _remove_pairs(model: pin.Model, geometry: pin.GeometryModel, disabled) -> None:
+    """Add every collision pair, then remove those within one link or between disabled links."""
     geometry.addAllCollisionPairs()
     link_of = {g.name: model.frames[g.parentFrame].name for g in geometry.geometryObjects}
     index = {g.name: i for i, g in enumerate(geometry.geometryObjects)}
-    skip = set()
-    for a, b in disabled:
-        skip.add(frozenset((a, b)))
+    skip = {frozenset((a, b)) for a, b in disabled}
     for gname_a, ia in index.items():
         for gname_b, ib in index.items():
             if ia >= ib:
@@ -265,56 +316,31 @@ def _build(
                 pair = pin.CollisionPair(ia, ib)
                 if geometry.existCollisionPair(pair):
                     geometry.removeCollisionPair(pair)
-    return RobotModel(
-        name=name,
-        model=model,
-        geometry=geometry,
-        joint_names=joint_names,
-        lower_rad=model.lowerPositionLimit.copy(),
-        upper_rad=model.upperPositionLimit.copy(),
-        velocity_limit_rad_s=model.velocityLimit.copy(),
-        acceleration_limit_rad_s2=panda_acceleration_limits(model.nq),
-        jerk_limit_rad_s3=np.full(model.nq, PANDA_JERK_LIMIT_RAD_S3),
-        ee_frames=ee_frames,
-        urdf=urdf,
-        collision_urdf=collision_urdf,
-        disabled_pairs=list(disabled),
-    )
 
 
 def load_panda() -> RobotModel:
-    """The single Panda arm (7 joints), fingers fixed open."""
-    files = panda_files()
-    return _build(
-        "panda",
-        single_arm_urdf(),
-        single_arm_urdf(collision=True),
-        [HAND_TCP],
-        _srdf_disabled_pairs(files.srdf),
-    )
+    """The single Panda arm (7 joints, fingers fixed open) of ``panda_orientation``."""
+    return _scenario_robot("panda_orientation")
 
 
 def load_dual_panda() -> RobotModel:
-    """Two Pandas on a base box (14 joints, ``left_``/``right_`` prefixes, left first)."""
-    files = panda_files()
-    disabled = _srdf_disabled_pairs(files.srdf, "left_") + _srdf_disabled_pairs(
-        files.srdf, "right_"
-    )
-    # Each arm's base link stands on the box.
-    disabled += [("dual_base", "left_panda_link0"), ("dual_base", "right_panda_link0")]
-    return _build(
-        "dual_panda",
-        dual_arm_urdf(),
-        dual_arm_urdf(collision=True),
-        ["left_" + HAND_TCP, "right_" + HAND_TCP],
-        disabled,
-    )
+    """Two Pandas on a base box (14 joints, ``left_``/``right_`` prefixes, left first) of
+    ``panda_dual``."""
+    return _scenario_robot("panda_dual")
+
+
+def _scenario_robot(name: str) -> RobotModel:
+    from lpo_planner.scenarios.catalog import scenario_spec
+
+    spec = scenario_spec(name)
+    return load_robot(spec.robot, spec.path)
 
 
 def ready_configuration(robot: RobotModel) -> np.ndarray:
-    """The SRDF's "default" pose for each arm, shape (nq,)."""
-    arm = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])
-    return np.tile(arm, robot.nq // 7)
+    """The robot's rest configuration (the scenario file's ``ready_rad`` per arm), (nq,)."""
+    if robot.ready_rad is None:
+        raise ValueError(f"{robot.name} has no ready configuration")
+    return robot.ready_rad.copy()
 
 
 def configuration_from_names(

@@ -197,7 +197,7 @@ PARAMETERS = {
         120.0,
         _float("largest time limit a request may ask for, s", 1e-3, 3600.0),
     ),
-    "velocity_scaling": (1.0, _float("factor on the Panda's joint velocity limits", 1e-3, 1.0)),
+    "velocity_scaling": (1.0, _float("factor on the robot's joint velocity limits", 1e-3, 1.0)),
     "acceleration_scaling": (
         1.0,
         _float("factor on the Panda's joint acceleration limits", 1e-3, 1.0),

@@ -1,8 +1,11 @@
-"""The paper's three scenarios: their definitions, random scenes and committed problem sets.
+"""Scenarios: their files (``spec``, ``catalog``), definitions, random scenes and problem sets.
 
-``SCENARIO_NAMES`` is the one list of scenario names; it lives here, free of heavy imports, so
-the command line can offer the names without loading Pinocchio or torch.
+``SCENARIO_NAMES`` lists the scenario files found at import (``catalog.scenario_dirs``) by seed
+stream; it is free of heavy imports, so the command line can offer the names without loading
+Pinocchio or torch.
 """
 
-SCENARIO_NAMES = ("panda_orientation", "panda_dual", "panda_dual_orientation")
-"""Every scenario, in the paper's order (``definitions.load_scenario`` builds each)."""
+from lpo_planner.scenarios.catalog import scenario_names
+
+SCENARIO_NAMES = scenario_names()
+"""Every scenario, by seed stream (the paper's three first: ``config/scenarios``)."""

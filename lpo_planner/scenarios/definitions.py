@@ -1,4 +1,6 @@
-"""The paper's three planning scenarios, by name (section V-A, Fig. 4).
+"""A planning scenario built from its file (``config/scenarios/<name>.yaml``, ``spec``).
+
+The shipped scenarios are the paper's three (section V-A, Fig. 4):
 
 ================================  ====  ===========  ======  =================================
 name                              DoF   constraint   latent  condition c
@@ -8,8 +10,8 @@ name                              DoF   constraint   latent  condition c
 ``panda_dual_orientation``        14    8 rows       6       same as ``panda_dual``
 ================================  ====  ===========  ======  =================================
 
-A scenario bundles the robot, its constraint, the objects it holds (held cylinder or tray,
-which depend on c), the fixed scene objects (a shelf; two tables), the 32^3 voxel grid the
+A scenario bundles the robot, its constraint, the object it holds (a cylinder, or the closed
+chain's tray, which depends on c), the fixed scene objects (fixtures), the 32^3 voxel grid the
 networks see, and the sphere envelope (robot + held object) behind the distance labels.
 """
 
@@ -18,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import torch
 
 from lpo_planner.kinematics.constraints import (
@@ -25,11 +28,14 @@ from lpo_planner.kinematics.constraints import (
     ClosedChainLevelConstraint,
     Constraint,
     OrientationConstraint,
+    StackedConstraint,
     tray_placement,
     tray_size_m,
 )
-from lpo_planner.kinematics.robot import RobotModel, load_dual_panda, load_panda
+from lpo_planner.kinematics.robot import RobotModel, load_robot
 from lpo_planner.scenarios import SCENARIO_NAMES
+from lpo_planner.scenarios.catalog import scenario_spec
+from lpo_planner.scenarios.spec import ScenarioSpec
 from lpo_planner.world.collision import (
     AttachedObject,
     CollisionChecker,
@@ -40,33 +46,14 @@ from lpo_planner.world.collision import (
 from lpo_planner.world.envelope import SphereEnvelope, box_sphere_grid, cylinder_spheres
 from lpo_planner.world.geometry import Box, GridSpec
 
-SHELF_BOXES = (
-    # A shelf board in front of the single arm, 4 cm thick, on two side walls.
-    Box(center_m=(0.6, 0.0, 0.45), size_m=(0.3, 0.8, 0.04)),
-    Box(center_m=(0.6, 0.42, 0.35), size_m=(0.3, 0.04, 0.7)),
-    Box(center_m=(0.6, -0.42, 0.35), size_m=(0.3, 0.04, 0.7)),
-)
-"""Fixed objects of ``panda_orientation`` (our layout; the reference's was not published)."""
-
-TABLE_BOXES = tuple(
-    # Table tops 0.5 x 0.9 x 0.05 m with the surface at z = 0.6 m, centred at (0.5, +-0.6),
-    # each on a 0.1 x 0.1 m pedestal.
-    box
-    for y in (0.6, -0.6)
-    for box in (
-        Box(center_m=(0.5, y, 0.575), size_m=(0.5, 0.9, 0.05)),
-        Box(center_m=(0.5, y, 0.275), size_m=(0.1, 0.1, 0.55)),
-    )
-)
-"""Fixed objects of the dual-arm scenarios. The base box is part of the robot model."""
-
 
 @dataclass
 class Scenario:
     """One planning scenario.
 
     Attributes:
-        name: one of ``SCENARIO_NAMES``.
+        name: the scenario file's stem (one of ``SCENARIO_NAMES``).
+        spec: the scenario file, read (its scenes, tiers and held object).
         robot: the kinematic model.
         constraint: h(q, c) with its condition bounds and default.
         latent_dim: n - l, the paper's CVAE latent size (section III-B); the default of
@@ -78,12 +65,12 @@ class Scenario:
             this many rejected candidate paths the latent trees give way to CBiRRT2; 0 is off.
             Off on the single arm, where CBiRRT2 is no help where the latent search struggles
             (a start boxed in under the shelf).
-        label_max_iterations: Newton steps per projection in data generation: 500, as the paper's
-            reference code, except for the 8-row constraint, where failing projections running
-            to 500 steps cost several times the time for a few more converged samples.
+        label_max_iterations: Newton steps per projection in data generation (500 in the paper's
+            reference code).
     """
 
     name: str
+    spec: ScenarioSpec
     robot: RobotModel
     constraint: Constraint
     latent_dim: int
@@ -95,17 +82,31 @@ class Scenario:
 
     @property
     def condition_dim(self) -> int:
-        """Size of c (0 for ``panda_orientation``)."""
+        """Size of c (0 without a closed chain)."""
         return self.constraint.condition_dim
 
     @property
-    def dual_arm(self) -> bool:
-        return self.robot.nq == 14
+    def holds_tray(self) -> bool:
+        """Whether the held object is the closed chain's tray (else a cylinder)."""
+        return self.spec.held_object.type == "tray"
+
+    def held_object(self, c) -> AttachedObject:
+        """The held object for a validated condition c."""
+        held = self.spec.held_object
+        if held.type == "tray":
+            return tray(self.robot, c, held.frame)
+        return held_cylinder(
+            self.robot, held.radius_m, held.length_m, frame=held.frame, axis=held.axis
+        )
+
+    def held_offset(self, c) -> pin.SE3:
+        """Pose of the held point (tray centre, or the cylinder's frame origin) in the held
+        object's frame; the scenes place start and goal by this point."""
+        return tray_placement(c) if self.holds_tray else pin.SE3.Identity()
 
     def attached_objects(self, c) -> list[AttachedObject]:
-        """What the robot holds for condition c: the cylinder (single arm) or the tray."""
-        c = self.constraint.check_condition(c)
-        return [tray(self.robot, c)] if self.dual_arm else [held_cylinder(self.robot)]
+        """What the robot holds for condition c."""
+        return [self.held_object(self.constraint.check_condition(c))]
 
     def collision_checker(
         self,
@@ -143,15 +144,15 @@ class Scenario:
         """
         conditions = np.atleast_2d(np.asarray(conditions, dtype=float))
         batch = conditions.shape[0]
-        if self.dual_arm:
+        if self.holds_tray:
             sizes = np.stack([tray_size_m(c) for c in conditions])
             local, radii = box_sphere_grid(sizes)
             out = np.empty_like(local)
             for b, c in enumerate(conditions):
                 p = tray_placement(c)
                 out[b] = local[b] @ p.rotation.T + p.translation
-            return self.robot.ee_frames[0], out, radii
-        obj = held_cylinder(self.robot)
+            return self.spec.held_object.frame, out, radii
+        obj = self.held_object(self.constraint.default_condition)
         local, radii = cylinder_spheres(obj.shape.radius_m, obj.shape.length_m)
         local = local @ obj.placement.rotation.T + obj.placement.translation
         return obj.frame, np.repeat(local[None], batch, 0), np.repeat(radii[None], batch, 0)
@@ -180,31 +181,60 @@ class Scenario:
         )
 
 
+def build_constraint(spec: ScenarioSpec, robot: RobotModel) -> Constraint:
+    """The constraint of a scenario file: its rows in file order, a closed chain with ``level``
+    as one 8-row ``ClosedChainLevelConstraint``, several entries stacked.
+
+    Raises:
+        ScenarioFileError: a frame the robot does not have.
+    """
+    parts: list[Constraint] = []
+    level = any(c.type == "level" for c in spec.constraints)
+    for i, c in enumerate(spec.constraints):
+        frames = (c.frame,) if c.type == "axis_fixed" else c.frames
+        for frame in frames:
+            if not robot.model.existFrame(frame):
+                raise spec.error(f"constraint[{i}]", f"no frame {frame!r} in the robot")
+        if c.type == "axis_fixed":
+            parts.append(OrientationConstraint(robot, c.frame, c.local_axis, c.world_axis))
+        elif c.type == "closed_chain":
+            kind = ClosedChainLevelConstraint if level else ClosedChainConstraint
+            parts.append(
+                kind(robot, c.frames, c.condition_lower, c.condition_upper, c.condition_default)
+            )
+    return parts[0] if len(parts) == 1 else StackedConstraint(parts)
+
+
+def scenario_from_spec(spec: ScenarioSpec) -> Scenario:
+    """Build the scenario of a read file.
+
+    Raises:
+        ScenarioFileError: the robot does not load, or a frame or link the file names is absent.
+    """
+    robot = load_robot(spec.robot, spec.path)
+    if not robot.model.existFrame(spec.held_object.frame):
+        raise spec.error("held_object.frame", f"no frame {spec.held_object.frame!r} in the robot")
+    return Scenario(
+        spec.name,
+        spec,
+        robot,
+        build_constraint(spec, robot),
+        latent_dim=spec.latent_dim,
+        grid=GridSpec.from_extents(spec.grid_lower_m, spec.grid_upper_m),
+        fixed_boxes=tuple(Box(center_m=b.center_m, size_m=b.size_m) for b in spec.fixtures),
+        envelope=SphereEnvelope(robot),
+        fallback_replans=spec.fallback_replans,
+        label_max_iterations=spec.label_max_iterations,
+    )
+
+
 def load_scenario(name: str) -> Scenario:
-    """Build a scenario by name; raises ValueError for an unknown name."""
-    if name == "panda_orientation":
-        robot = load_panda()
-        return Scenario(
-            name,
-            robot,
-            OrientationConstraint(robot),
-            latent_dim=5,
-            grid=GridSpec.from_extents((-0.75, -0.75, 0.0), (0.75, 0.75, 1.5)),
-            fixed_boxes=SHELF_BOXES,
-            envelope=SphereEnvelope(robot),
-        )
-    if name in ("panda_dual", "panda_dual_orientation"):
-        robot = load_dual_panda()
-        level = name == "panda_dual_orientation"
-        return Scenario(
-            name,
-            robot,
-            ClosedChainLevelConstraint(robot) if level else ClosedChainConstraint(robot),
-            latent_dim=6 if level else 8,
-            grid=GridSpec.from_extents((0.0, -0.5, 0.5), (1.0, 0.5, 1.5)),
-            fixed_boxes=TABLE_BOXES,
-            envelope=SphereEnvelope(robot),
-            fallback_replans=100,
-            label_max_iterations=100 if level else 500,
-        )
-    raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")
+    """Build a scenario by name from its file.
+
+    Raises:
+        ValueError: an unknown name (``ScenarioFileError``, a ValueError, for a broken file).
+    """
+    return scenario_from_spec(scenario_spec(name))
+
+
+__all__ = ["SCENARIO_NAMES", "Scenario", "build_constraint", "load_scenario", "scenario_from_spec"]

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lpo_planner.scenarios.catalog import scenario_spec
 from lpo_planner.scenarios.definitions import SCENARIO_NAMES, Scenario
 from lpo_planner.scenarios.scenes import Problem, build_scene, make_problem
 from lpo_planner.world.geometry import Box
@@ -31,10 +32,13 @@ REGENERATION_ATOL_RAD = 1e-6
 """How closely a regenerated start or goal must match the stored one where regeneration is
 portable (``PORTABLE_REGENERATION``): other CPUs differ from the committing one in the last
 bits."""
-PORTABLE_REGENERATION = frozenset({"panda_orientation"})
+PORTABLE_REGENERATION = frozenset(
+    name for name in SCENARIO_NAMES if not scenario_spec(name).scenes.goal_from_start
+)
 """Scenarios whose problems regenerate from their seeds within ``REGENERATION_ATOL_RAD`` on any
-x86-64 CPU. The dual-arm endpoint sampler amplifies last-bit differences into other endpoints
-(``scene`` module docstring), so those sets are defined by their stored arrays alone."""
+x86-64 CPU (on the shipped ones: ``panda_orientation``). Walking the goal from the start
+(``goal_from_start``) amplifies last-bit differences into other endpoints (``scenes`` module
+docstring), so those sets are defined by their stored arrays alone."""
 REPLACEMENT_OFFSET = 100_000
 """A problem whose seed fails is redrawn from seed + this offset (recorded in ``replaced``)."""
 PROBLEM_SET_DIR = Path(__file__).resolve().parent / "problem_sets"

@@ -1,23 +1,25 @@
 """Scenes (obstacles, occupancy grid, SDF) and planning problems, each from one integer seed.
 
-Obstacle randomisation (ours; the reference never published its own), designed so that the
-direct path between start and goal collides while detours exist:
+Obstacle randomisation (ours; the reference never published its own), set by the scenario
+file's ``scenes`` section, designed so that the direct path between start and goal collides
+while detours exist. The held point (the hand TCP holding a cup, or the tray centre) starts in
+``start_region_m`` and ends in ``goal_region_m``; ``boxes`` random boxes (edges in
+``box_edge_m``) clutter ``clutter_region_m``, the first centred on the held point halfway along
+the obstacle-free direct geodesic where ``first_box_on_direct_path``. The shipped scenarios:
 
-* ``panda_orientation``: the hand holds an upright cup (held cylinder). The start puts the hand
-  under the shelf board, the goal above it, so the board lies between them; three random boxes
-  (edges 5-20 cm) clutter the space in front of the robot.
-* ``panda_dual`` / ``panda_dual_orientation``: the level tray starts above one table (centre in
-  [0.4, 0.6] x [0.45, 0.65] x [0.65, 0.75] m) and ends above the other (y mirrored). One box is
-  centred on the tray's position halfway along the obstacle-free direct geodesic, two more lie
-  at random between the tables (edges 5-20 cm).
+* ``panda_orientation``: the start puts the hand under the shelf board, the goal above it, so
+  the board lies between them; three boxes (5-20 cm) in front of the robot.
+* ``panda_dual`` / ``panda_dual_orientation``: the level tray starts above one table and ends
+  above the other; one box on the direct path, two more between the tables (5-20 cm).
 
 Boxes that would touch the start or goal configuration are redrawn. The same seed gives the
-same scene and problem on one machine (numpy Generator seeded with (scenario index, seed)). On
-another CPU the floating-point results differ in the last bits, and the dual-arm endpoint
-sampler (Newton projections of random 14-joint configurations, then a continuation walk)
-amplifies such differences: a 1e-15 rad change in one projection's start can move the goal by
-radians, so another CPU may draw other endpoints from the same seed. A committed problem is
-therefore its stored arrays (``problems.ProblemSet``), not its regeneration.
+same scene and problem on one machine (numpy Generator seeded with (the file's
+``seed_stream``, seed)). On another CPU the floating-point results differ in the last bits, and
+an endpoint sampler walking the goal from the start (``goal_from_start``: Newton projections of
+random 14-joint configurations, then a continuation walk) amplifies such differences: a 1e-15 rad
+change in one projection's start can move the goal by radians, so another CPU may draw other
+endpoints from the same seed. A committed problem is therefore its stored arrays
+(``problems.ProblemSet``), not its regeneration.
 """
 
 from __future__ import annotations
@@ -35,15 +37,12 @@ from lpo_planner.kinematics.constraints import (
 )
 from lpo_planner.kinematics.robot import RobotModel
 from lpo_planner.planning.geodesic import motion_valid
-from lpo_planner.scenarios.definitions import SCENARIO_NAMES, Scenario
+from lpo_planner.scenarios.catalog import scenario_spec
+from lpo_planner.scenarios.definitions import Scenario
 from lpo_planner.world.collision import CollisionChecker
 from lpo_planner.world.geometry import Box
 from lpo_planner.world.sdf import SignedDistanceField
 from lpo_planner.world.voxelize import voxelize_boxes
-
-BOX_EDGE_RANGE_M = (0.05, 0.2)
-"""Edge lengths of random boxes, metres."""
-N_RANDOM_BOXES = 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,8 +85,8 @@ class Problem:
 
 
 def scene_rng(scenario: str, seed: int) -> np.random.Generator:
-    """The random generator of one seed of one scenario."""
-    return np.random.default_rng([SCENARIO_NAMES.index(scenario), int(seed)])
+    """The random generator of one seed of one scenario (its file's ``seed_stream``)."""
+    return np.random.default_rng([scenario_spec(scenario).seed_stream, int(seed)])
 
 
 def build_scene(scenario: Scenario, seed: int, boxes) -> Scene:
@@ -103,61 +102,62 @@ def build_scene(scenario: Scenario, seed: int, boxes) -> Scene:
     )
 
 
-def _random_box(rng: np.random.Generator, lo, hi) -> Box:
-    return Box(center_m=rng.uniform(lo, hi), size_m=rng.uniform(*BOX_EDGE_RANGE_M, 3))
+def _random_box(rng: np.random.Generator, lo, hi, edge_m) -> Box:
+    return Box(center_m=rng.uniform(lo, hi), size_m=rng.uniform(*edge_m, 3))
 
 
-def _endpoint_regions(
-    scenario: Scenario,
-) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """(lo, hi) of the start and goal regions of the held point (hand TCP or tray centre)."""
-    if scenario.dual_arm:
-        start = (np.array([0.4, 0.45, 0.65]), np.array([0.6, 0.65, 0.75]))
-        goal = (start[0] * [1, -1, 1], start[1] * [1, -1, 1])
-        return start, (np.minimum(*goal), np.maximum(*goal))
-    return (np.array([0.5, -0.2, 0.2]), np.array([0.62, 0.2, 0.3])), (
-        np.array([0.45, -0.2, 0.6]),
-        np.array([0.6, 0.2, 0.8]),
-    )
-
-
-def _clutter_region(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    if scenario.dual_arm:
-        return np.array([0.3, -0.25, 0.65]), np.array([0.8, 0.25, 1.1])
-    return np.array([0.2, -0.6, 0.1]), np.array([0.8, 0.6, 1.0])
+def region(corners) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) arrays of a scenario file's region, metres."""
+    return np.array(corners[0], dtype=float), np.array(corners[1], dtype=float)
 
 
 _LEVEL_CHAINS: dict[int, tuple[RobotModel, ClosedChainLevelConstraint]] = {}
-"""One level closed chain per dual-arm robot (keyed by id, the robot kept alive beside it):
-building one per endpoint attempt was an eighth of ``make_problem``'s time."""
+"""One level closed chain per robot (keyed by id, the robot kept alive beside it): building one
+per endpoint attempt was an eighth of ``make_problem``'s time."""
 
 
-def _level_chain(robot: RobotModel) -> ClosedChainLevelConstraint:
+def _level_chain(scenario: Scenario) -> ClosedChainLevelConstraint:
+    """The scenario's closed chain with the tray level (``level_endpoints``)."""
+    robot = scenario.robot
     if id(robot) not in _LEVEL_CHAINS:
-        _LEVEL_CHAINS[id(robot)] = (robot, ClosedChainLevelConstraint(robot))
+        (chain,) = (c for c in scenario.spec.constraints if c.type == "closed_chain")
+        level = ClosedChainLevelConstraint(
+            robot,
+            chain.frames,
+            chain.condition_lower,
+            chain.condition_upper,
+            chain.condition_default,
+        )
+        _LEVEL_CHAINS[id(robot)] = (robot, level)
     return _LEVEL_CHAINS[id(robot)][1]
 
 
 def _held_point_constraint(
     scenario: Scenario, c: np.ndarray, target: np.ndarray
 ) -> StackedConstraint:
-    """The scenario's constraint (level tray for both dual-arm scenarios) plus the held point
-    (hand TCP, or tray centre) at ``target``."""
-    robot = scenario.robot
-    if scenario.dual_arm:
-        point = PointPositionConstraint(
-            robot, robot.ee_frames[0], target, tray_placement(c).translation
-        )
-        return StackedConstraint([_level_chain(robot), point])
-    return StackedConstraint(
-        [scenario.constraint, PointPositionConstraint(robot, robot.ee_frames[0], target)]
-    )
+    """The scenario's constraint (the level chain with ``level_endpoints``) plus the held point
+    (``Scenario.held_offset``) at ``target``."""
+    robot, frame = scenario.robot, scenario.spec.held_object.frame
+    base = _level_chain(scenario) if scenario.spec.scenes.level_endpoints else scenario.constraint
+    if scenario.holds_tray:
+        point = PointPositionConstraint(robot, frame, target, tray_placement(c).translation)
+    else:
+        point = PointPositionConstraint(robot, frame, target)
+    return StackedConstraint([base, point])
 
 
 def held_point(scenario: Scenario, q: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """World position of the held point (hand TCP, or tray centre) at q, metres."""
-    pose = scenario.robot.frame_pose(q, scenario.robot.ee_frames[0])
-    return pose * tray_placement(c).translation if scenario.dual_arm else pose.translation
+    """World position of the held point (the cylinder's frame origin, or the tray centre) at q,
+    metres."""
+    pose = scenario.robot.frame_pose(q, scenario.spec.held_object.frame)
+    return pose * tray_placement(c).translation if scenario.holds_tray else pose.translation
+
+
+def held_point_of_pose(scenario: Scenario, q: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The held point at q as the translation of the held point's pose (the same point as
+    ``held_point``, by the other product; the box placement of the scenes and tiers)."""
+    pose = scenario.robot.frame_pose(q, scenario.spec.held_object.frame)
+    return (pose * scenario.held_offset(c)).translation
 
 
 def sample_endpoint(
@@ -173,10 +173,10 @@ def sample_endpoint(
 ) -> np.ndarray | None:
     """A collision-free configuration on the manifold whose held point lies in [lo, hi].
 
-    The held point is the hand TCP (single arm) or the tray centre (dual arm, with the tray
-    level in both dual-arm scenarios). Projections start from uniform random configurations;
-    with ``near``, the held point is instead walked from its position at ``near`` to the target
-    in ``continuation_steps`` projections, each from the last (numerical continuation), which
+    The held point is the cylinder's frame origin or the tray centre (``held_point``).
+    Projections start from uniform random configurations; with ``near``, the held point is
+    instead walked from its position at ``near`` to the target in ``continuation_steps``
+    projections, each from the last (numerical continuation), which
     keeps the arms in the inverse-kinematics branch of ``near``. Returns None when ``tries``
     attempts all fail.
     """
@@ -221,12 +221,13 @@ def sample_endpoints(
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """A start in ``start_region`` and a goal in ``goal_region`` ((lo, hi) of the held point,
     metres), both valid under ``free`` (``sample_endpoint``); None when either cannot be drawn.
-    On the dual arm the goal is projected from the start, so both lie in one inverse-kinematics
-    branch (from independent random starts about half the pairs were disconnected)."""
+    With ``goal_from_start`` the goal is walked from the start, so both lie in one
+    inverse-kinematics branch (on the dual Panda, from independent random starts about half the
+    pairs were disconnected)."""
     start = sample_endpoint(scenario, c, *start_region, free, rng)
     if start is None:
         return None
-    near = start if scenario.dual_arm else None
+    near = start if scenario.spec.scenes.goal_from_start else None
     goal = sample_endpoint(scenario, c, *goal_region, free, rng, near=near)
     return None if goal is None else (start, goal)
 
@@ -249,29 +250,28 @@ def make_problem(scenario: Scenario, seed: int, max_attempts: int = 20) -> Probl
         RuntimeError: if no valid start/goal pair is found in ``max_attempts`` attempts.
     """
     rng = scene_rng(scenario.name, seed)
-    (s_lo, s_hi), (g_lo, g_hi) = _endpoint_regions(scenario)
+    spec = scenario.spec.scenes
+    start_region, goal_region = region(spec.start_region_m), region(spec.goal_region_m)
+    c_lo, c_hi = region(spec.clutter_region_m)
     for _ in range(max_attempts):
         c = random_condition(scenario, rng)
         free = scenario.collision_checker(c)
-        ends = sample_endpoints(scenario, c, (s_lo, s_hi), (g_lo, g_hi), free, rng)
+        ends = sample_endpoints(scenario, c, start_region, goal_region, free, rng)
         if ends is None:
             continue
         start, goal = ends
         boxes: list[Box] = []
-        c_lo, c_hi = _clutter_region(scenario)
-        if scenario.dual_arm:
-            # one box where the tray is halfway along the obstacle-free direct geodesic
+        if spec.first_box_on_direct_path:
+            # one box where the held point is halfway along the obstacle-free direct geodesic
             walk = direct_geodesic(scenario, free, c, start, goal)
-            mid = walk.waypoints[len(walk.waypoints) // 2]
-            pose = scenario.robot.frame_pose(mid, scenario.robot.ee_frames[0]) * tray_placement(c)
-            centre_lo = pose.translation - 0.05
-            centre_hi = pose.translation + 0.05
-        for i in range(N_RANDOM_BOXES):
+            mid = held_point_of_pose(scenario, walk.waypoints[len(walk.waypoints) // 2], c)
+            centre_lo, centre_hi = mid - 0.05, mid + 0.05
+        for i in range(spec.boxes):
             for _ in range(50):
-                if scenario.dual_arm and i == 0:
-                    box = _random_box(rng, centre_lo, centre_hi)
+                if spec.first_box_on_direct_path and i == 0:
+                    box = _random_box(rng, centre_lo, centre_hi, spec.box_edge_m)
                 else:
-                    box = _random_box(rng, c_lo, c_hi)
+                    box = _random_box(rng, c_lo, c_hi, spec.box_edge_m)
                 probe = scenario.collision_checker(c, [box])
                 if probe.is_valid(start) and probe.is_valid(goal):
                     boxes.append(box)

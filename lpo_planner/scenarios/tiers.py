@@ -3,22 +3,19 @@
 * ``standard``: ``scenes.make_problem`` (the generator the training scenes come from), seeds
   ``BENCHMARK_SEED_BASE + k``.
 * ``hard``: narrow passages on held-out seeds (``TIER_SEED_BASE["hard"] + k``), with the
-  scenario's fixtures. Single arm: a second board 40 cm above the shelf's, and a front panel on
-  each of the two compartments with one window (``SHELF_WINDOW_M``); the cup goes from deep under
-  the lower board (hand TCP in [0.6, 0.7] x [-0.25, 0.25] x [0.12, 0.25] m) into the upper
-  compartment ([0.58, 0.68] x [-0.25, 0.25] x [0.55, 0.68] m), both drawn with the panels in
-  place. Dual arm: a board over each table (``TABLE_SHELF_Z_M``), the tray starting under one
-  and ending under the other. Then boxes of 8-25 cm (``HARD_BOXES`` single arm,
-  ``HARD_BOXES_DUAL`` dual arm) centred within 8 cm of the held point's positions along the
-  direct geodesic (fractions 0.15-0.85), walling off the direct motion with gaps between them.
-  A problem is kept only when screening runs show it hard and solvable
+  scenario's fixtures, from the file's ``tiers.hard``: first its ``structure`` (boxes, boards at
+  a random height, panels with one random window), then the endpoints (in its regions, else the
+  scenes'), then ``boxes`` boxes (edges in ``box_edge_m``) centred within 8 cm of the held point's
+  positions along the direct geodesic (fractions 0.15-0.85), walling off the direct motion with
+  gaps between them. Shipped single arm: a second board 40 cm above the shelf's and a front
+  panel with one window on each compartment, the cup going from deep under the lower board into
+  the upper compartment; dual arm: a board over each table, the tray starting under one and
+  ending under the other. A problem is kept only when screening runs show it hard and solvable
   (``bench.tier_generation``).
-* ``foreign``: a generator the networks never saw in training: no fixtures (the shelf or the
-  tables are absent, also from the occupancy grid), 0-6 boxes of 3-30 cm anywhere in reach,
-  and 20-60 (``CLUTTER_CELLS``) cubes of one grid cell (sensor-like speckle), with other
-  endpoint regions (single arm: hand TCP from [0.3, 0.7] x [-0.5, 0.5] x [0.1, 0.5] m to the
-  same box 0.4 m higher; dual arm: tray centre from y in [0.2, 0.6] m to y in [-0.6, -0.2] m,
-  x in [0.35, 0.65] m, z in [0.6, 1.0] m).
+* ``foreign``: a generator the networks never saw in training: no fixtures (also absent from the
+  occupancy grid), 0-6 boxes of 3-30 cm anywhere in the file's ``tiers.foreign.reach_m``, and
+  20-60 (``CLUTTER_CELLS``) cubes of one grid cell (sensor-like speckle), with the file's own
+  endpoint regions.
 
 Every tier's problem is a ``scenes.Problem`` and its set is stored like the standard one
 (``problems.save_problem_set``, ``problem_set_path(scenario, tier)``); planners and scenes of a
@@ -31,40 +28,25 @@ import dataclasses
 
 import numpy as np
 
-from lpo_planner.kinematics.constraints import tray_placement
 from lpo_planner.scenarios.definitions import Scenario
 from lpo_planner.scenarios.scenes import (
     Problem,
     build_scene,
     direct_geodesic,
     held_point,
+    held_point_of_pose,
     random_condition,
+    region,
     sample_endpoints,
     scene_rng,
 )
+from lpo_planner.scenarios.spec import BoardSpec, BoxSpec, WindowPanelSpec
 from lpo_planner.world.geometry import Box
 
 TIERS = ("standard", "hard", "foreign")
 """The benchmark tiers, in table order."""
 TIER_SEED_BASE = {"standard": 500_000, "hard": 700_000, "foreign": 800_000}
 """Seed of problem 0 of each tier; training scenes use seeds below 500,000."""
-HARD_BOXES = 6
-HARD_BOX_EDGE_M = (0.08, 0.25)
-HARD_BOXES_DUAL = 4
-UPPER_SHELF = (
-    # A second board 40 cm above the fixture's, with its side walls raised to meet it.
-    Box(center_m=(0.6, 0.0, 0.85), size_m=(0.3, 0.8, 0.04)),
-    Box(center_m=(0.6, 0.42, 0.79), size_m=(0.3, 0.04, 0.18)),
-    Box(center_m=(0.6, -0.42, 0.79), size_m=(0.3, 0.04, 0.18)),
-)
-"""The single arm's hard scenes: the cup goes from deep under the fixture's board into the
-compartment between it and this upper board, each compartment closed in front by a panel with
-one window (``_window_panel``)."""
-SHELF_WINDOW_M = ((0.26, 0.34), (0.22, 0.30))
-"""Width (y) and height (z) ranges of the windows in the shelf's front panels, metres."""
-TABLE_SHELF_Z_M = (0.95, 1.05)
-"""Height range of the board over each table in the dual-arm hard scenes (x 0.41-0.75 m, the
-table's width), metres: the tray starts and ends under one."""
 FOREIGN_BOXES = (0, 6)
 FOREIGN_BOX_EDGE_M = (0.03, 0.30)
 CLUTTER_CELLS = (20, 60)
@@ -86,44 +68,22 @@ def tier_scenario(scenario: Scenario, tier: str) -> Scenario:
     return scenario
 
 
-def _reach(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """(lo, hi) of the box centres of the foreign tier: the space the arms reach, metres."""
-    if scenario.dual_arm:
-        return np.array([0.2, -0.6, 0.5]), np.array([0.9, 0.6, 1.3])
-    return np.array([-0.3, -0.8, 0.0]), np.array([0.8, 0.8, 1.2])
-
-
 def _regions(scenario: Scenario, tier: str):
     """(start lo, hi), (goal lo, hi) of the held point on a tier, metres."""
-    if tier == "hard" and not scenario.dual_arm:
-        return (np.array([0.6, -0.25, 0.12]), np.array([0.7, 0.25, 0.25])), (
-            np.array([0.58, -0.25, 0.55]),
-            np.array([0.68, 0.25, 0.68]),
-        )
+    spec = scenario.spec
     if tier == "foreign":
-        if scenario.dual_arm:
-            return (np.array([0.35, 0.2, 0.6]), np.array([0.65, 0.6, 1.0])), (
-                np.array([0.35, -0.6, 0.6]),
-                np.array([0.65, -0.2, 1.0]),
-            )
-        return (np.array([0.3, -0.5, 0.1]), np.array([0.7, 0.5, 0.5])), (
-            np.array([0.3, -0.5, 0.5]),
-            np.array([0.7, 0.5, 0.9]),
-        )
-    from lpo_planner.scenarios.scenes import _endpoint_regions
-
-    return _endpoint_regions(scenario)
+        return region(spec.foreign.start_region_m), region(spec.foreign.goal_region_m)
+    start, goal = spec.scenes.start_region_m, spec.scenes.goal_region_m
+    if tier == "hard":
+        start = spec.hard.start_region_m or start
+        goal = spec.hard.goal_region_m or goal
+    return region(start), region(goal)
 
 
 def _held_positions(scenario: Scenario, c: np.ndarray, walk: np.ndarray) -> np.ndarray:
-    """Held point (hand TCP or tray centre) along a walk of configurations, (k, 3) metres."""
-    robot = scenario.robot
-    if scenario.dual_arm:
-        offset = tray_placement(c)
-        return np.array(
-            [(robot.frame_pose(q, robot.ee_frames[0]) * offset).translation for q in walk]
-        )
-    return np.array([held_point(scenario, q, c) for q in walk])
+    """Held point along a walk of configurations, (k, 3) metres."""
+    of = held_point_of_pose if scenario.holds_tray else held_point
+    return np.array([of(scenario, q, c) for q in walk])
 
 
 def _keep(scenario: Scenario, c, box: Box, start, goal, free_boxes=()) -> bool:
@@ -160,21 +120,21 @@ def _window_panel(
 
 
 def _structure(scenario: Scenario, tier: str, rng: np.random.Generator) -> list[Box]:
-    """Boxes of a tier present before the endpoints are drawn, on the hard tier: the single
-    arm's upper board and a front panel with a window on each compartment; a board over each
-    table of the dual arms."""
+    """Boxes of a tier present before the endpoints are drawn: on the hard tier, the file's
+    ``tiers.hard.structure`` in order (each item draws its random values in turn)."""
     if tier != "hard":
         return []
-    if scenario.dual_arm:
-        return [
-            Box(center_m=(0.58, y, rng.uniform(*TABLE_SHELF_Z_M)), size_m=(0.34, 0.9, 0.04))
-            for y in (0.6, -0.6)
-        ]
-    boxes = list(UPPER_SHELF)
-    for z_lo, z_hi, z_mid in ((0.0, 0.43, (0.12, 0.28)), (0.47, 0.83, (0.55, 0.72))):
-        size = (rng.uniform(*SHELF_WINDOW_M[0]), rng.uniform(*SHELF_WINDOW_M[1]))
-        centre = (rng.uniform(-0.15, 0.15), rng.uniform(*z_mid))
-        boxes += _window_panel(0, 0.44, (-0.44, z_lo), (0.44, z_hi), centre, size)
+    boxes: list[Box] = []
+    for item in scenario.spec.hard.structure:
+        if isinstance(item, BoxSpec):
+            boxes.append(Box(center_m=item.center_m, size_m=item.size_m))
+        elif isinstance(item, BoardSpec):
+            centre = (*item.center_xy_m, rng.uniform(*item.z_range_m))
+            boxes.append(Box(center_m=centre, size_m=item.size_m))
+        elif isinstance(item, WindowPanelSpec):
+            size = tuple(rng.uniform(*r) for r in item.window_size_m)
+            centre = tuple(rng.uniform(*r) for r in item.window_centre_m)
+            boxes += _window_panel(item.axis, item.at_m, item.lower_m, item.upper_m, centre, size)
     return boxes
 
 
@@ -182,11 +142,12 @@ def _hard_boxes(scenario, c, start, goal, rng, free) -> list[Box]:
     walk = direct_geodesic(scenario, free, c, start, goal).waypoints
     points = _held_positions(scenario, c, walk)
     boxes: list[Box] = []
-    for _ in range(HARD_BOXES_DUAL if scenario.dual_arm else HARD_BOXES):
+    hard = scenario.spec.hard
+    for _ in range(hard.boxes):
         for _ in range(50):
             t = rng.uniform(0.15, 0.85)
             centre = points[int(t * (len(points) - 1))] + rng.uniform(-0.08, 0.08, 3)
-            box = Box(center_m=centre, size_m=rng.uniform(*HARD_BOX_EDGE_M, 3))
+            box = Box(center_m=centre, size_m=rng.uniform(*hard.box_edge_m, 3))
             if _keep(scenario, c, box, start, goal, ()):
                 boxes.append(box)
                 break
@@ -194,7 +155,7 @@ def _hard_boxes(scenario, c, start, goal, rng, free) -> list[Box]:
 
 
 def _foreign_boxes(scenario, c, start, goal, rng, free) -> list[Box]:
-    lo, hi = _reach(scenario)
+    lo, hi = region(scenario.spec.foreign.reach_m)
     boxes: list[Box] = []
     for _ in range(int(rng.integers(FOREIGN_BOXES[0], FOREIGN_BOXES[1] + 1))):
         for _ in range(50):

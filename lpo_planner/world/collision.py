@@ -134,15 +134,20 @@ class AttachedObject:
         object.__setattr__(self, "touching_links", tuple(self.touching_links))
 
 
-def hand_links(robot: RobotModel) -> tuple[str, ...]:
-    """Names of every hand and finger link of ``robot`` (all arms), the links a grasped object
-    touches."""
-    return tuple(
-        f.name
-        for f in robot.model.frames
-        if f.type == pin.FrameType.BODY
-        and f.name.endswith(("panda_hand", "panda_leftfinger", "panda_rightfinger"))
-    )
+def grasp_links(robot: RobotModel, frame: str | None = None) -> tuple[str, ...]:
+    """The links a grasped object touches (``RobotModel.grasp_links``): those of the arm whose
+    TCP frame is ``frame``, or of every arm (``frame`` None or not a TCP frame)."""
+    if frame in robot.ee_frames:
+        return robot.grasp_links[robot.ee_frames.index(frame)]
+    return tuple(link for arm in robot.grasp_links for link in arm)
+
+
+_CYLINDER_AXIS = {
+    # Rotations taking the cylinder's local z onto the named axis of the frame it is held in.
+    "x": np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]),  # Ry(pi/2)
+    "y": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),  # Rx(-pi/2)
+    "z": np.eye(3),
+}
 
 
 def held_cylinder(
@@ -150,41 +155,40 @@ def held_cylinder(
     radius_m: float = HELD_CYLINDER_RADIUS_M,
     length_m: float = HELD_CYLINDER_LENGTH_M,
     offset_m: float = 0.0,
+    frame: str | None = None,
+    axis: str = "x",
 ) -> AttachedObject:
-    """The single arm's held cylinder (a cup grasped from the side): axis along the hand TCP's
-    x, the axis ``OrientationConstraint`` keeps vertical, so the cup stays upright; centred
-    ``offset_m`` along the TCP's z (the approach direction), touching the hand and its fingers.
+    """A held cylinder (a cup grasped from the side): its axis along ``axis`` of ``frame``
+    (default: the first TCP's x, the axis ``OrientationConstraint`` keeps vertical by default, so
+    the cup stays upright); centred ``offset_m`` along the frame's z (the approach direction),
+    touching the grasping arm's ``grasp_links``.
 
-    The reference code does not publish the grasp; with the default, the cylinder sits between
-    the fingers (2 mm clearance to each) and reaches 5 cm above and below the TCP.
+    The reference code does not publish the grasp; with the Panda's defaults, the cylinder sits
+    between the fingers (2 mm clearance to each) and reaches 5 cm above and below the TCP.
     """
-    frame = robot.ee_frames[0]
-    prefix = frame[: -len("panda_hand_tcp")]
-    touching = tuple(link for link in hand_links(robot) if link.startswith(prefix + "panda_"))
+    frame = frame or robot.ee_frames[0]
+    if axis not in _CYLINDER_AXIS:
+        raise ValueError(f"cylinder axis must be one of x, y, z, got {axis!r}")
     return AttachedObject(
         name="held_cylinder",
         frame=frame,
-        # Ry(pi/2) turns the cylinder's local z onto the TCP's x.
-        placement=pin.SE3(
-            np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]),
-            np.array([0.0, 0.0, offset_m]),
-        ),
+        placement=pin.SE3(_CYLINDER_AXIS[axis].copy(), np.array([0.0, 0.0, offset_m])),
         shape=CylinderShape(radius_m, length_m),
-        touching_links=touching,
+        touching_links=grasp_links(robot, frame),
     )
 
 
-def tray(robot: RobotModel, c: np.ndarray) -> AttachedObject:
-    """The dual arm's tray for condition ``c = (d1, d2, th)`` (paper section V-A): a
-    0.75 d1 x d1 x 0.01 m box on the left hand TCP at ``constraints.tray_placement(c)``, touching
-    both hands and all fingers."""
+def tray(robot: RobotModel, c: np.ndarray, frame: str | None = None) -> AttachedObject:
+    """The closed chain's tray for condition ``c = (d1, d2, th)`` (paper section V-A): a
+    0.75 d1 x d1 x 0.01 m box on ``frame`` (default: the first TCP) at
+    ``constraints.tray_placement(c)``, touching every arm's grasp links."""
     c = np.asarray(c, dtype=float)
     return AttachedObject(
         name="tray",
-        frame=robot.ee_frames[0],
+        frame=frame or robot.ee_frames[0],
         placement=tray_placement(c),
         shape=BoxShape(tuple(tray_size_m(c))),
-        touching_links=hand_links(robot),
+        touching_links=grasp_links(robot),
     )
 
 
