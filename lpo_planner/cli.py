@@ -194,6 +194,25 @@ def cmd_service_call(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_check_scenario(args: argparse.Namespace) -> int:
+    from lpo_planner.scenarios.definitions import load_scenario, scenario_from_spec
+    from lpo_planner.scenarios.spec import read_scenario_file
+
+    for target in args.scenario:
+        is_file = target.endswith((".yaml", ".yml")) or Path(target).is_file()
+        s = scenario_from_spec(read_scenario_file(target)) if is_file else load_scenario(target)
+        held = s.spec.held_object
+        print(
+            f"{s.name} ({s.spec.path}): {s.robot.name}, {s.robot.nq} joints, "
+            f"{len(s.robot.ee_frames)} arm(s); constraint {s.constraint.dim} rows, "
+            f"condition {s.condition_dim} values; holds a {held.type} on {held.frame}; "
+            f"{len(s.fixed_boxes)} fixtures; grid {s.grid.shape} of "
+            f"{s.grid.resolution_m * 100:.2f} cm; latent {s.latent_dim}; "
+            f"{len(s.envelope.radii_m)} envelope spheres"
+        )
+    return 0
+
+
 def cmd_make_problems(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -659,6 +678,12 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     p.set_defaults(func=cmd_bench)
+    p = sub.add_parser(
+        "check-scenario",
+        help="read and build scenarios (names, or scenario files): errors name file and key",
+    )
+    p.add_argument("scenario", nargs="+", help="scenario names or paths of .yaml files")
+    p.set_defaults(func=cmd_check_scenario)
     p = sub.add_parser("make-problems", help="(re)write the committed benchmark problem sets")
     p.add_argument("--scenario", nargs="+", default=list(SCENARIO_NAMES))
     p.add_argument("--n", type=int, default=100, help="problems per scenario (default 100)")

@@ -214,13 +214,17 @@ def scenario_from_spec(spec: ScenarioSpec) -> Scenario:
     robot = load_robot(spec.robot, spec.path)
     if not robot.model.existFrame(spec.held_object.frame):
         raise spec.error("held_object.frame", f"no frame {spec.held_object.frame!r} in the robot")
+    try:
+        grid = GridSpec.from_extents(spec.grid_lower_m, spec.grid_upper_m)
+    except ValueError as exc:
+        raise spec.error("grid", str(exc)) from None
     return Scenario(
         spec.name,
         spec,
         robot,
         build_constraint(spec, robot),
         latent_dim=spec.latent_dim,
-        grid=GridSpec.from_extents(spec.grid_lower_m, spec.grid_upper_m),
+        grid=grid,
         fixed_boxes=tuple(Box(center_m=b.center_m, size_m=b.size_m) for b in spec.fixtures),
         envelope=SphereEnvelope(robot),
         fallback_replans=spec.fallback_replans,
