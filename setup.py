@@ -40,12 +40,11 @@ data_files = [
 for pattern, dest in (
     ("config/*.yaml", "config"),
     ("config/training/*.yaml", "config/training"),
-    ("config/scenarios/*.yaml", "config/scenarios"),
     ("launch/*.py", "launch"),
 ):
     if _files(pattern):
         data_files.append((os.path.join("share", package_name, dest), _files(pattern)))
-data_files += _tree("models")
+data_files += _tree("config/scenarios") + _tree("models")
 
 setup(
     name=package_name,

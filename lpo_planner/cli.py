@@ -213,6 +213,25 @@ def cmd_check_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fit_envelope(args: argparse.Namespace) -> int:
+    from lpo_planner.scenarios.spec import example_robot_data_share, resolve_file
+    from lpo_planner.world.envelope_fit import fit_envelope_urdf
+
+    urdf = resolve_file(args.urdf, Path.cwd())
+    if not urdf.is_file():
+        raise FileNotFoundError(f"--urdf: no such file {args.urdf!r}")
+    dirs = [str(example_robot_data_share()), *args.package_dir]
+    text, capsules = fit_envelope_urdf(urdf.read_text(), dirs)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(
+        f"<!-- Capsule envelope of {args.urdf}: lpo-planner fit-envelope -->\n{text}\n"
+    )
+    for link, cap in capsules.items():
+        print(f"{link}: radius {cap.radius_m * 100:.1f} cm, segment {cap.length_m * 100:.1f} cm")
+    print(f"wrote {args.out}")
+    return 0
+
+
 def cmd_make_problems(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -684,6 +703,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", nargs="+", help="scenario names or paths of .yaml files")
     p.set_defaults(func=cmd_check_scenario)
+    p = sub.add_parser(
+        "fit-envelope",
+        help="write a URDF whose links carry capsules fitted around their collision geometry",
+    )
+    p.add_argument("--urdf", required=True, help="the robot (or example-robot-data:<path>)")
+    p.add_argument("--out", required=True, help="the capsule URDF to write (envelope_urdf)")
+    p.add_argument("--package-dir", action="append", default=[], help="package:// root")
+    p.set_defaults(func=cmd_fit_envelope)
     p = sub.add_parser("make-problems", help="(re)write the committed benchmark problem sets")
     p.add_argument("--scenario", nargs="+", default=list(SCENARIO_NAMES))
     p.add_argument("--n", type=int, default=100, help="problems per scenario (default 100)")

@@ -96,7 +96,7 @@ class Scenario:
         if held.type == "tray":
             return tray(self.robot, c, held.frame)
         return held_cylinder(
-            self.robot, held.radius_m, held.length_m, frame=held.frame, axis=held.axis
+            self.robot, held.radius_m, held.length_m, held.offset_m, held.frame, held.axis
         )
 
     def held_offset(self, c) -> pin.SE3:

@@ -104,13 +104,15 @@ class ConstraintSpec:
 @dataclass(frozen=True)
 class HeldObjectSpec:
     """The held object: a ``cylinder`` (``radius_m``, ``length_m``, axis along ``axis`` of
-    ``frame``, centred on it) or the closed chain's ``tray`` (its size and pose from c)."""
+    ``frame``, centred ``offset_m`` along the frame's z) or the closed chain's ``tray`` (its size
+    and pose from c)."""
 
     type: str
     frame: str
     axis: str = "z"
     radius_m: float = 0.0
     length_m: float = 0.0
+    offset_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -229,6 +231,14 @@ def example_robot_data_share() -> Path:
     raise RuntimeError("example-robot-data has no share/example-robot-data/robots folder")
 
 
+def resolve_file(text: str, base: Path) -> Path:
+    """``example-robot-data:<path under robots/>`` in the installed example-robot-data, an
+    absolute path, or a path relative to ``base``."""
+    if text.startswith(ERD_PREFIX):
+        return example_robot_data_share() / "example-robot-data/robots" / text[len(ERD_PREFIX) :]
+    return Path(text) if Path(text).is_absolute() else base / text
+
+
 class _Reader:
     """Typed access to the parsed YAML with errors naming the file and the key path."""
 
@@ -307,12 +317,7 @@ class _Reader:
         """``example-robot-data:<path under robots/>``, an absolute path, or a path relative to
         the scenario file's folder; must exist."""
         text = self.text(node, key)
-        if text.startswith(ERD_PREFIX):
-            path = (
-                example_robot_data_share() / "example-robot-data/robots" / text[len(ERD_PREFIX) :]
-            )
-        else:
-            path = Path(text) if Path(text).is_absolute() else self.path.parent / text
+        path = resolve_file(text, self.path.parent)
         if not path.is_file():
             raise self.fail(key, f"no such file {text!r}")
         return path
@@ -457,13 +462,14 @@ def _held_object(r: _Reader, node: Any, constraints) -> HeldObjectSpec:
         if not any(c.type == "closed_chain" for c in constraints):
             raise r.fail(f"{k}.type", "a tray is sized by the closed chain's condition: add one")
         return HeldObjectSpec(kind, r.text(m["frame"], f"{k}.frame"))
-    m = r.mapping(node, k, ("type", "frame", "axis", "radius_m", "length_m"))
+    m = r.mapping(node, k, ("type", "frame", "axis", "radius_m", "length_m"), ("offset_m",))
     return HeldObjectSpec(
         kind,
         r.text(m["frame"], f"{k}.frame"),
         axis=r.text(m["axis"], f"{k}.axis", ("x", "y", "z")),
         radius_m=r.number(m["radius_m"], f"{k}.radius_m", minimum=1e-4),
         length_m=r.number(m["length_m"], f"{k}.length_m", minimum=1e-4),
+        offset_m=r.number(m.get("offset_m", 0.0), f"{k}.offset_m"),
     )
 
 

@@ -1,7 +1,8 @@
 """Sphere envelope of the robot (and attached objects) and batched forward kinematics in torch.
 
-The envelope covers every capsule of ``panda_collision.urdf`` (a cylinder plus a hemisphere at
-each end) with spheres on the capsule axis: n spheres spaced s apart with radius
+The envelope covers every capsule of the robot's envelope URDF (for the Panda
+``panda_collision.urdf``; for other robots fitted by ``envelope_fit``: a cylinder plus a
+hemisphere at each end) with spheres on the capsule axis: n spheres spaced s apart with radius
 sqrt(r^2 + (s/2)^2) cover the capsule of radius r exactly (the circle where two neighbouring
 spheres meet has radius r). The paper's distance labels are min over spheres of
 (SDF(centre) - radius) (paper section V-B, Fig. 5), computed in ``lpo_planner.world.sdf``.
@@ -125,21 +126,39 @@ def cylinder_spheres(radius_m: float, length_m: float) -> tuple[np.ndarray, np.n
     return centres, np.full(len(zs), r)
 
 
-class TorchKinematics:
-    """Batched forward kinematics of a chain of revolute-z joints, in torch (differentiable).
+_AXIS_OF_JOINT = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
 
-    T_j = T_parent(j) * placement_j * Rz(q_j), from Pinocchio's joint placements; the Panda
-    models have only revolute joints about their local z (checked).
+
+def _axis_rotations(cos: torch.Tensor, sin: torch.Tensor, axis: int) -> torch.Tensor:
+    """Rotations about one coordinate axis for every joint angle, (B, nq) -> (B, nq, 3, 3)."""
+    zero, one = torch.zeros_like(cos), torch.ones_like(cos)
+    rows = {
+        0: [one, zero, zero, zero, cos, -sin, zero, sin, cos],
+        1: [cos, zero, sin, zero, one, zero, -sin, zero, cos],
+        2: [cos, -sin, zero, sin, cos, zero, zero, zero, one],
+    }[axis]
+    return torch.stack(rows, dim=-1).reshape(*cos.shape, 3, 3)
+
+
+class TorchKinematics:
+    """Batched forward kinematics of a tree of revolute joints about a coordinate axis (x, y or
+    z of the joint frame), in torch (differentiable).
+
+    T_j = T_parent(j) * placement_j * R_axis(q_j), from Pinocchio's joint placements (checked:
+    every joint is JointModelRX, RY or RZ).
     """
 
     def __init__(self, robot: RobotModel, dtype: torch.dtype = torch.float32) -> None:
         model = robot.model
+        self.axes = []
         for j in range(1, model.njoints):
-            if model.joints[j].shortname() != "JointModelRZ":
+            kind = model.joints[j].shortname()
+            if kind not in _AXIS_OF_JOINT:
                 raise ValueError(
-                    f"joint {model.names[j]} is {model.joints[j].shortname()}, "
-                    "expected JointModelRZ"
+                    f"joint {model.names[j]} is {kind}, expected a revolute joint about x, y or z"
+                    " (JointModelRX, RY, RZ)"
                 )
+            self.axes.append(_AXIS_OF_JOINT[kind])
         self.parents = [int(model.parents[j]) for j in range(model.njoints)]
         self.q_index = [int(model.joints[j].idx_q) for j in range(model.njoints)]
         rot = np.stack([model.jointPlacements[j].rotation for j in range(model.njoints)])
@@ -152,18 +171,16 @@ class TorchKinematics:
         """World rotations (B, J, 3, 3) and positions (B, J, 3) of every joint (0 = world)."""
         batch = q.shape[0]
         cos, sin = torch.cos(q), torch.sin(q)
-        zero, one = torch.zeros_like(cos), torch.ones_like(cos)
-        # Rz(q) for every joint at once: (B, nq, 3, 3)
-        rz = torch.stack([cos, -sin, zero, sin, cos, zero, zero, zero, one], dim=-1).reshape(
-            batch, -1, 3, 3
-        )
+        # R_axis(q) for every joint at once, per axis in use: (B, nq, 3, 3)
+        turns = {a: _axis_rotations(cos, sin, a) for a in sorted(set(self.axes))}
         rots = [torch.eye(3, dtype=q.dtype).expand(batch, 3, 3)]
         poss = [torch.zeros(batch, 3, dtype=q.dtype)]
         for j in range(1, len(self.parents)):
             p = self.parents[j]
             r_parent, t_parent = rots[p], poss[p]
             poss.append(t_parent + r_parent @ self.placement_trans[j])
-            rots.append(r_parent @ self.placement_rot[j] @ rz[:, self.q_index[j]])
+            turn = turns[self.axes[j - 1]][:, self.q_index[j]]
+            rots.append(r_parent @ self.placement_rot[j] @ turn)
         return torch.stack(rots, dim=1), torch.stack(poss, dim=1)
 
 

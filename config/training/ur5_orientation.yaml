@@ -1,0 +1,10 @@
+# The recipe of the shipped models/ur5_orientation. `lpo-planner generate` and `lpo-planner
+# train` read it (a flag on their command line overrides its value); `make models` runs both.
+# Keys are the commands' flags with dashes as underscores.
+generate:
+  size: 10000          # on-manifold configurations
+  scenes: 2000         # training scenes (plus 100 test scenes)
+train:
+  validity_steps: 6000
+  distance_steps: 16000
+  distance_loss: l1
