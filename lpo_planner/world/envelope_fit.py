@@ -78,8 +78,8 @@ def fit_capsule(points: np.ndarray) -> Capsule:
     centred = points - points.mean(axis=0)
     _, vectors = np.linalg.eigh(centred.T @ centred)
     candidates = [*vectors.T, *np.eye(3)]
-    return min((_capsule_along(points, u / np.linalg.norm(u)) for u in candidates),
-               key=Capsule.volume_m3)  # fmt: skip
+    fits = (_capsule_along(points, u / np.linalg.norm(u)) for u in candidates)
+    return min(fits, key=Capsule.volume_m3)
 
 
 def _shape_points(geometry: coal.CollisionGeometry, samples: int = 24) -> np.ndarray:
@@ -150,10 +150,12 @@ def fit_envelope_urdf(urdf_text: str, package_dirs: list[str]) -> tuple[str, dic
         col = ET.SubElement(link, "collision")
         middle = (cap.start_m + cap.end_m) / 2
         rpy = _rpy_z_to(cap.end_m - cap.start_m)
-        ET.SubElement(col, "origin", xyz=" ".join(f"{v:.6f}" for v in middle),
-                      rpy=" ".join(f"{v:.6f}" for v in rpy))  # fmt: skip
+        xyz, rpy_text = (" ".join(f"{v:.6f}" for v in x) for x in (middle, rpy))
+        ET.SubElement(col, "origin", xyz=xyz, rpy=rpy_text)
         length = max(cap.length_m, MIN_LENGTH_M) + 2 * WRITE_PAD_M
-        ET.SubElement(ET.SubElement(col, "geometry"), "cylinder",
-                      radius=f"{cap.radius_m + WRITE_PAD_M:.6f}", length=f"{length:.6f}")  # fmt: skip
+        radius = f"{cap.radius_m + WRITE_PAD_M:.6f}"
+        ET.SubElement(
+            ET.SubElement(col, "geometry"), "cylinder", radius=radius, length=f"{length:.6f}"
+        )
     ET.indent(root)
     return ET.tostring(root, encoding="unicode"), capsules
