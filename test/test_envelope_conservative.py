@@ -20,7 +20,7 @@ def _random_boxes(scenario, rng, n=3):
     return boxes
 
 
-@pytest.mark.parametrize("name", ["panda_orientation", "panda_dual"])
+@pytest.mark.parametrize("name", ["panda_orientation", "panda_dual", "ur5_orientation"])
 def test_spheres_and_sdf_catch_coal_collisions(name):
     scenario = load_scenario(name)
     rng = np.random.default_rng(7)
