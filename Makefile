@@ -28,7 +28,7 @@ format: setup
 # models/<scenario>/ from scratch, by the recipes in config/training/<scenario>.yaml (the shipped
 # models' settings). Long: about 4 h 40 min on 2 cores (docs/models.md). Train from a clean tree:
 # `train` refuses to write into models/ with uncommitted changes.
-SCENARIOS := panda_orientation panda_dual panda_dual_orientation
+SCENARIOS := panda_orientation panda_dual panda_dual_orientation ur5_orientation
 models: setup
 	for s in $(SCENARIOS); do \
 	  .venv/bin/lpo-planner generate --scenario $$s --out data && \

@@ -29,11 +29,19 @@ def _write(tmp_path, raw: dict, name: str = "mine"):
     return path
 
 
-def test_the_shipped_scenarios_are_the_papers_three_in_order():
-    assert SCENARIO_NAMES == ("panda_orientation", "panda_dual", "panda_dual_orientation")
-    assert [scenario_spec(n).seed_stream for n in SCENARIO_NAMES] == [0, 1, 2]
-    dims = {n: load_scenario(n).constraint.dim for n in SCENARIO_NAMES}
-    assert dims == {"panda_orientation": 2, "panda_dual": 6, "panda_dual_orientation": 8}
+def test_the_shipped_scenarios_are_the_papers_three_then_the_ur5():
+    papers = ("panda_orientation", "panda_dual", "panda_dual_orientation")
+    assert SCENARIO_NAMES == (*papers, "ur5_orientation")
+    assert [scenario_spec(n).seed_stream for n in SCENARIO_NAMES] == [0, 1, 2, 3]
+    shape = {
+        n: (load_scenario(n).robot.nq, load_scenario(n).constraint.dim) for n in SCENARIO_NAMES
+    }
+    assert shape == {
+        "panda_orientation": (7, 2),
+        "panda_dual": (14, 6),
+        "panda_dual_orientation": (14, 8),
+        "ur5_orientation": (6, 2),
+    }
 
 
 def _broken(raw: dict, edit) -> dict:

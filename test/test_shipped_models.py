@@ -24,10 +24,17 @@ def test_shipped_models_score_like_their_card(name):
     print(name, got)
     assert got["cvae"]["prior_projection_rate"] >= held["cvae"]["prior_projection_rate"] - 0.05
     assert got["validity"]["accuracy"] >= held["validity"]["accuracy"] - 0.1
-    if name != "panda_orientation":  # the dual arms' second validity head, the scene as geometry
+    if "validity_geometry" in held:  # the dual arms' second validity head, the scene as geometry
         assert got["validity_geometry"]["accuracy"] >= held["validity_geometry"]["accuracy"] - 0.1
     assert got["distance"]["mae_m"] <= held["distance"]["mae_m"] + 0.02
     assert got["distance"]["sign_agreement"] >= held["distance"]["sign_agreement"] - 0.1
+
+
+def test_every_scenario_ships_models_within_the_budget():
+    folders = sorted(p.name for p in MODELS.iterdir() if p.is_dir())
+    assert folders == sorted(SHIPPED)
+    total = sum(f.stat().st_size for f in MODELS.rglob("*") if f.is_file())
+    assert total <= 40e6, f"models/ holds {total / 1e6:.1f} MB, over the 40 MB budget"
 
 
 @pytest.mark.parametrize("scenario", SHIPPED)

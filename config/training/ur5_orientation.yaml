@@ -5,6 +5,8 @@ generate:
   size: 10000          # on-manifold configurations
   scenes: 2000         # training scenes (plus 100 test scenes)
 train:
+  cvae_latent: 6       # above n - l = 4, as the dual arms' (docs/models.md)
+  cvae_beta: 0.03
   validity_steps: 6000
   distance_steps: 16000
   distance_loss: l1

@@ -287,7 +287,8 @@ class GenerateResult:
 
 
 def _scenario_index(scenario: Scenario) -> int:
-    return SCENARIO_NAMES.index(scenario.name)
+    """The scenario's random stream (its file's ``seed_stream``; the data's ``scenario_index``)."""
+    return scenario.spec.seed_stream
 
 
 def _random_conditions(scenario: Scenario, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -761,8 +762,8 @@ def generate(config: GenerateConfig) -> GenerateResult:
     out = Path(config.out_dir) / config.scenario
     scene_dir = out / "scenes"
     manifold_path = out / "manifold.npz"
-    scenario_index = SCENARIO_NAMES.index(config.scenario)
-    label_iterations = load_scenario(config.scenario).label_max_iterations
+    scenario = load_scenario(config.scenario)
+    scenario_index, label_iterations = _scenario_index(scenario), scenario.label_max_iterations
 
     # What exists already, and whether it was made with these settings.
     manifold_expected = {
