@@ -4,7 +4,7 @@
 /**:
   ros__parameters:
     # scenarios served; their models load at start
-    scenarios: [panda_orientation, panda_dual, panda_dual_orientation]
+    scenarios: [panda_orientation, panda_dual, panda_dual_orientation, ur5_orientation]
     # scenario of requests with an empty scenario field
     default_scenario: panda_orientation
     # folder with <scenario>/ model folders; empty: the shipped models

@@ -1,6 +1,6 @@
 """A planning scenario built from its file (``config/scenarios/<name>.yaml``, ``spec``).
 
-The shipped scenarios are the paper's three (section V-A, Fig. 4):
+The shipped scenarios are the paper's three (section V-A, Fig. 4) and a UR5 of our own:
 
 ================================  ====  ===========  ======  =================================
 name                              DoF   constraint   latent  condition c
@@ -8,6 +8,7 @@ name                              DoF   constraint   latent  condition c
 ``panda_orientation``             7     2 rows       5       none (the held cup stays upright)
 ``panda_dual``                    14    6 rows       8       (d1 [m], d2 [m], th [rad])
 ``panda_dual_orientation``        14    8 rows       6       same as ``panda_dual``
+``ur5_orientation``               6     2 rows       4       none (the held cup stays upright)
 ================================  ====  ===========  ======  =================================
 
 A scenario bundles the robot, its constraint, the object it holds (a cylinder, or the closed
