@@ -23,6 +23,8 @@ from pathlib import Path
 
 from lpo_planner.scenarios import SCENARIO_NAMES
 
+_SCENARIO_HELP = "a scenario file's name: " + ", ".join(SCENARIO_NAMES)
+
 
 def _print_rows(title: str, rows) -> None:
     print(f"\n{title}")
@@ -881,9 +883,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_evaluate)
     p = sub.add_parser("plan", help="plan one committed benchmark problem")
-    p.add_argument(
-        "--scenario", required=True, help="panda_orientation, panda_dual or panda_dual_orientation"
-    )
+    p.add_argument("--scenario", required=True, help=_SCENARIO_HELP)
     p.add_argument(
         "--problem", type=int, default=0, help="index into the committed problem set (default 0)"
     )
@@ -969,9 +969,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "generate", help="write a scenario's data set into OUT/SCENARIO/ (resumes what exists)"
     )
-    p.add_argument(
-        "--scenario", required=True, help="panda_orientation, panda_dual or panda_dual_orientation"
-    )
+    p.add_argument("--scenario", required=True, help=_SCENARIO_HELP)
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument(
         "--size",
