@@ -7,6 +7,6 @@ generate:
 train:
   cvae_latent: 6       # above n - l = 4, as the dual arms' (docs/models.md)
   cvae_beta: 0.03
-  validity_steps: 6000
+  validity_steps: 12000     # 6,000 stopped at 89.6 % with the validation loss still falling
   distance_steps: 16000
   distance_loss: l1
