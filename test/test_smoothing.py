@@ -4,6 +4,8 @@ is continuous (no step larger than the jerk limit allows in 1 ms), it starts and
 and its samples stay on the manifold and collision-free (at the resolution the planner verifies
 a path with: configurations 0.05 rad apart)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -120,3 +122,58 @@ def test_where_the_repair_cannot_converge_the_trajectory_stops_at_every_waypoint
     assert np.all(np.abs(j) <= robot.jerk_limit_rad_s3 * (1 + 1e-6))
     assert np.allclose(out.trajectory.velocities, 0.0)
     assert refuse_off_segment(q[:: max(1, len(q) // 400)]) is None
+
+
+def _walk(n: int, nq: int, seed: int) -> np.ndarray:
+    """A waypoint path of n steps of 0.01-0.05 rad per joint, shape (n + 1, nq)."""
+    rng = np.random.default_rng(seed)
+    steps = rng.uniform(0.01, 0.05, (n, nq)) * rng.choice([-1.0, 1.0], (n, nq))
+    return np.vstack([np.zeros(nq), np.cumsum(steps, axis=0)])
+
+
+def test_a_planned_path_with_a_waypoint_a_rounding_error_from_the_next_is_timed_within_limits():
+    """A UR5 path as LCBiRRT-LPO verified it (problem 0), with two waypoints 3e-16 rad apart:
+    timed as distinct points, their duration vanished in the sum of the times and the
+    acceleration reached 1.08 x its limit."""
+    robot = load_scenario("ur5_orientation").robot
+    path = np.load(Path(__file__).parent / "data" / "ur5_path_near_duplicate.npy")
+    assert np.min(np.max(np.abs(np.diff(path, axis=0)), axis=1)) < 1e-15
+    timed = time_parameterize(path, robot.velocity_limit_rad_s, robot.acceleration_limit_rad_s2)
+    assert timed.check_limits(), timed.check_limits().reason
+    assert np.array_equal(timed.positions[-1], path[-1])
+
+
+def test_a_waypoint_a_rounding_error_from_the_last_is_one_point_of_the_trajectory():
+    """The timing treats waypoints closer than a rounding error as one point, and the goal
+    stays exactly the path's last waypoint."""
+    robot = load_scenario("ur5_orientation").robot
+    path = _walk(400, robot.nq, seed=3)
+    along = path[200] - path[199]  # a step along the path, as a projection leaves it
+    path = np.insert(path, 200, path[199] + 1e-14 * along, axis=0)
+    path = np.vstack([path, path[-1] + 1e-14 * (path[-1] - path[-2])])
+    timed = time_parameterize(path, robot.velocity_limit_rad_s, robot.acceleration_limit_rad_s2)
+    assert timed.check_limits(), timed.check_limits().reason
+    assert np.all(np.diff(timed.times_s) > 0.0)
+    assert len(timed.positions) == len(path) - 2
+    assert np.array_equal(timed.positions[-1], path[-1])
+
+
+def test_stopping_at_every_waypoint_times_each_segment_on_its_own():
+    """A very short segment among long ones slows only itself: the stop-and-go trajectory is
+    barely longer than that of the same path without the short segment."""
+    from lpo_planner.planning.smoothing import _stop_and_go
+
+    robot = load_scenario("panda_orientation").robot
+    path = _walk(30, robot.nq, seed=4)
+    with_short = np.insert(path, 15, path[14] + 1e-5, axis=0)
+    durations = []
+    for p in (path, with_short):
+        timed = time_parameterize(p, robot.velocity_limit_rad_s, robot.acceleration_limit_rad_s2)
+        out = _stop_and_go(timed, robot.jerk_limit_rad_s3, "a test")
+        _, q, v, a, j = sample(out.trajectory, 1e-3)
+        assert np.all(np.abs(v) <= robot.velocity_limit_rad_s * (1 + 1e-6))
+        assert np.all(np.abs(a) <= robot.acceleration_limit_rad_s2 * (1 + 1e-6))
+        assert np.all(np.abs(j) <= robot.jerk_limit_rad_s3 * (1 + 1e-6))
+        assert np.allclose(out.trajectory.positions, timed.positions)
+        durations.append(out.trajectory.times_s[-1])
+    assert durations[1] < 1.05 * durations[0]

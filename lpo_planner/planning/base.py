@@ -51,7 +51,7 @@ from lpo_planner.planning.result import (
 )
 from lpo_planner.planning.shortcut import shortcut_path
 from lpo_planner.planning.smoothing import smooth
-from lpo_planner.planning.timing import time_parameterize
+from lpo_planner.planning.timing import distinct_waypoints, time_parameterize
 from lpo_planner.planning.verify import (
     PROJECTION_TOLERANCE,
     VERIFY_TOLERANCE,
@@ -582,7 +582,7 @@ class Planner(abc.ABC):
                     "attempts (time)"
                 )
         # repeated waypoints (start == goal gives two) are one point of the trajectory
-        path = path[np.r_[True, np.any(np.diff(path, axis=0) != 0.0, axis=1)]]
+        path = distinct_waypoints(path)
         trajectory = None
         if opts.time_parameterize:
             trajectory = time_parameterize(

@@ -40,6 +40,11 @@ BUDGET_S = 0.5
 waypoint instead."""
 SLACK = 1.001
 """Over-stretch, so that rounding does not leave a sample a hair above a limit."""
+REST_PEAK_VELOCITY = 15.0 / 8.0
+REST_PEAK_ACCELERATION = 10.0 / math.sqrt(3.0)
+REST_PEAK_JERK = 60.0
+"""Peaks of the rest-to-rest quintic 10 tau^3 - 15 tau^4 + 6 tau^5 over a step d in time T, in
+units of d / T, d / T^2 and d / T^3."""
 
 
 @dataclass(frozen=True)
@@ -49,7 +54,8 @@ class SmoothingResult:
     Attributes:
         trajectory: the jerk-limited trajectory (the waypoints, knots added where needed,
             stretched times and their velocities and accelerations), or None on failure.
-        stretch: alpha, the factor on the input's durations (>= 1).
+        stretch: alpha, the factor on the input's durations (>= 1); with a stop at every
+            waypoint, the factor on its total duration.
         message: what happened, for the plan's message.
     """
 
@@ -285,11 +291,33 @@ def _stop_and_go(
 ) -> SmoothingResult:
     """Every joint at rest at every waypoint: each segment is then a rest-to-rest quintic along
     the straight, verified segment, so nothing needs checking again; slow, but jerk-limited
-    wherever the repair of the smooth path did not succeed."""
-    rest = _at_rest(trajectory, np.ones(trajectory.positions.shape, dtype=bool))
-    alpha = stretch_for_limits(rest, jerk_limits_rad_s3)
+    wherever the repair of the smooth path did not succeed. Each segment gets its own shortest
+    duration (a rest-to-rest quintic over a step d peaks at 15/8 d / T in velocity,
+    10 / sqrt(3) d / T^2 in acceleration and 60 d / T^3 in jerk), not one stretch for all: a
+    uniform stretch would give every segment the slowdown of the shortest one."""
+    jerk = np.asarray(jerk_limits_rad_s3, dtype=float)
+    step = np.abs(np.diff(trajectory.positions, axis=0))  # (s, nq)
+    durations = SLACK * np.max(
+        np.maximum.reduce(
+            [
+                REST_PEAK_VELOCITY * step / trajectory.velocity_limits_rad_s,
+                np.sqrt(REST_PEAK_ACCELERATION * step / trajectory.acceleration_limits_rad_s2),
+                np.cbrt(REST_PEAK_JERK * step / jerk),
+            ]
+        ),
+        axis=1,
+    )
+    zeros = np.zeros_like(trajectory.positions)
+    rest = dataclasses.replace(
+        trajectory,
+        times_s=np.concatenate([[0.0], np.cumsum(durations)]),
+        velocities=zeros,
+        accelerations=zeros.copy(),
+        jerk_limits_rad_s3=jerk,
+    )
+    factor = float(rest.times_s[-1] / trajectory.times_s[-1])
     return SmoothingResult(
-        _stretched(rest, alpha, np.asarray(jerk_limits_rad_s3, dtype=float)),
-        alpha,
-        f"jerk-limited with a stop at every waypoint (durations x{alpha:.2f}), after {after}",
+        rest,
+        factor,
+        f"jerk-limited with a stop at every waypoint (duration x{factor:.2f}), after {after}",
     )

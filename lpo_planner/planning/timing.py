@@ -51,6 +51,26 @@ import numpy as np
 
 LIMIT_TOLERANCE = 1e-6
 """Relative slack of ``check_limits`` (floating-point round-off only)."""
+DISTINCT_RAD = 1e-9
+"""Waypoints within this (largest joint change, radians) of the last one kept are one point of
+the trajectory: so short a segment times to a duration that the sum of the times cannot hold in
+floating point, which turns its velocity and acceleration into noise or infinities."""
+
+
+def distinct_waypoints(path: np.ndarray, tol_rad: float = DISTINCT_RAD) -> np.ndarray:
+    """``path`` (k, nq) without the waypoints within ``tol_rad`` of the last one kept, shape
+    (k', nq). The last waypoint (the goal) stays exactly: it replaces a kept waypoint within
+    ``tol_rad`` of it."""
+    q = np.asarray(path, dtype=float)
+    if len(q) < 2 or np.all(np.max(np.abs(np.diff(q, axis=0)), axis=1) > tol_rad):
+        return q
+    kept = [0]
+    for i in range(1, len(q)):
+        if np.max(np.abs(q[i] - q[kept[-1]])) > tol_rad:
+            kept.append(i)
+    if len(kept) > 1:
+        kept[-1] = len(q) - 1
+    return q[kept]
 
 
 @dataclass(frozen=True)
@@ -316,8 +336,7 @@ def time_parameterize(
             raise ValueError(f"{name} must be in (0, 1], got {s}")
     vmax, amax = vmax * velocity_scaling, amax * acceleration_scaling
 
-    keep = np.concatenate([[True], np.any(np.diff(q, axis=0) != 0.0, axis=1)])
-    q = q[keep]
+    q = distinct_waypoints(q)
     if len(q) == 1:
         zeros = np.zeros((1, nq))
         return TimedTrajectory(np.zeros(1), q, zeros, zeros.copy(), vmax, amax, tuple(joint_names))
