@@ -26,7 +26,8 @@ format: setup
 
 # Regenerate every scenario's data set (into data/, not committed) and train its models into
 # models/<scenario>/ from scratch, by the recipes in config/training/<scenario>.yaml (the shipped
-# models' settings). Long: about 4 h 40 min on 2 cores (docs/models.md). Train from a clean tree:
+# models' settings). Long: about 4 h 40 min on 2 cores for the Panda scenarios, plus about 35 min
+# for ur5_orientation (docs/models.md). Train from a clean tree:
 # `train` refuses to write into models/ with uncommitted changes.
 SCENARIOS := panda_orientation panda_dual panda_dual_orientation ur5_orientation
 models: setup
