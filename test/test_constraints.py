@@ -315,3 +315,21 @@ def test_skew_is_the_cross_product_matrix():
     np.testing.assert_allclose(np.einsum("nij,nj->ni", skew(v), w), np.cross(v, w), atol=1e-14)
     np.testing.assert_allclose(skew(v[0]) @ w[0], np.cross(v[0], w[0]), atol=1e-14)
     assert skew(v[0]).shape == (3, 3)
+
+
+def test_the_flipped_axis_is_refused_without_a_warning():
+    """The chart's pole (the held axis exactly upside down, as a joint at a round value gives):
+    a non-finite value, which no projection or check accepts, and no RuntimeWarning on the
+    planner's stderr."""
+    import warnings
+
+    from lpo_planner.kinematics.constraints import _axis_rows, _basis_with_last
+
+    up = np.array([0.0, 0.0, 1.0])
+    flipped = np.diag([1.0, -1.0, -1.0])
+    skew = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        h, jac = _axis_rows(flipped, np.ones((6, 7)), up, skew, _basis_with_last(up))
+    assert jac.shape == (2, 7)
+    assert not np.all(np.isfinite(h))

@@ -171,6 +171,14 @@ def _axis_rows(
     ab = br @ local_axis
     da = -br @ (skew_axis @ jac_local[3:])
     denom = 1.0 + ab[2]
+    if denom == 0.0:  # exactly on the pole: h is not finite, which every check refuses
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return _chart(ab, da, denom)
+    return _chart(ab, da, denom)
+
+
+def _chart(ab: np.ndarray, da: np.ndarray, denom: float) -> tuple[np.ndarray, np.ndarray]:
+    """The chart's value (2,) and Jacobian (2, nq) from a' (3,), da'/dq (3, nq), 1 + a'_3."""
     h = ab[:2] / denom
     jac = (
         da[:2] / denom - (ab[:2] / denom**2)[:, None] * da[2]
