@@ -77,15 +77,21 @@ BROKEN = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(BROKEN))
-def test_a_broken_file_names_file_key_and_reason(tmp_path, case):
-    edit, key, reason = BROKEN[case]
+def _refused_in_one_line(tmp_path, cases: dict, case: str, load) -> None:
+    """The shipped panda_orientation file with ``cases[case]``'s edit: ``load`` raises one line
+    naming the file, the key and the reason."""
+    edit, key, reason = cases[case]
     path = _write(tmp_path, _broken(_shipped("panda_orientation"), edit))
     with pytest.raises(ScenarioFileError) as err:
-        read_scenario_file(path)
+        load(path)
     message = str(err.value)
     assert message.startswith(f"{path}: {key}: ") and reason in message
     assert "\n" not in message
+
+
+@pytest.mark.parametrize("case", sorted(BROKEN))
+def test_a_broken_file_names_file_key_and_reason(tmp_path, case):
+    _refused_in_one_line(tmp_path, BROKEN, case, read_scenario_file)
 
 
 BUILD_ERRORS = {
@@ -114,11 +120,9 @@ BUILD_ERRORS = {
 
 @pytest.mark.parametrize("case", sorted(BUILD_ERRORS))
 def test_what_needs_the_urdf_is_checked_when_the_robot_is_built(tmp_path, case):
-    edit, key, reason = BUILD_ERRORS[case]
-    path = _write(tmp_path, _broken(_shipped("panda_orientation"), edit))
-    with pytest.raises(ScenarioFileError) as err:
-        scenario_from_spec(read_scenario_file(path))
-    assert str(err.value).startswith(f"{path}: {key}: ") and reason in str(err.value)
+    _refused_in_one_line(
+        tmp_path, BUILD_ERRORS, case, lambda path: scenario_from_spec(read_scenario_file(path))
+    )
 
 
 def test_a_urdf_that_does_not_load(tmp_path):
