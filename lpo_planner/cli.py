@@ -121,14 +121,16 @@ def cmd_bench_report(args: argparse.Namespace) -> int:
     from lpo_planner.bench.report import git_commit, write_reports
     from lpo_planner.bench.timing import machine_description
 
-    records, limits = [], set()
+    records, limits, machines = [], set(), set()
     for name in args.runs:
         path = Path(name)
         records += read_runs(path)
         config = path.parent / "bench_config.json"
         if not config.is_file():
             raise ValueError(f"{path}: no bench_config.json beside it (the run's time limit)")
-        limits.add(json.loads(config.read_text())["time_limit_s"])
+        recorded = json.loads(config.read_text())
+        limits.add(recorded["time_limit_s"])
+        machines.add(recorded.get("machine"))
     if len(limits) > 1:
         raise ValueError(f"the runs used different time limits ({sorted(limits)} s), not one")
     if not records:
@@ -142,12 +144,14 @@ def cmd_bench_report(args: argparse.Namespace) -> int:
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    machine = args.machine or machine_description()
+    # the machine the runs recorded (older runs did not: this one's, then)
+    ran_on = machines.pop() if len(machines) == 1 else None
+    machine = args.machine or ran_on or machine_description()
     for path in write_reports(BenchResult(config, records), machine, args.commit):
         print(f"wrote {path}")
     write_runs(out / "runs.csv", records)
     (out / "bench_config.json").write_text(
-        json.dumps({"time_limit_s": config.time_limit_s}) + "\n"
+        json.dumps({"time_limit_s": config.time_limit_s, "machine": machine}) + "\n"
     )
     (out / "headline.md").write_text(
         f"# {HEADLINE_ROW} against its references\n\n- machine: {machine}\n"

@@ -254,6 +254,17 @@ def test_bench_report_merges_runs_of_one_limit_and_refuses_mixed_limits(tmp_path
 
     assert len(read_runs(merged / "runs.csv")) == 2  # the merged runs, readable again
     assert (merged / "headline.md").is_file()
+    # the machine line is the one the bench runs recorded (one torch thread), not the
+    # reporting process's
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert main(["bench-report", *runs, "--out", str(merged)]) == 0
+    finally:
+        torch.set_num_threads(threads)
+    assert "(1 threads)" in (merged / "headline.md").read_text()
     mixed = [*runs, str(tmp_path / "c" / "runs.csv")]
     assert main(["bench-report", *mixed, "--out", str(merged)]) == 2
 

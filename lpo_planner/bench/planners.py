@@ -214,8 +214,11 @@ class BenchResult:
 
 
 def _check_time_limit(path: Path, time_limit_s: float, resuming: bool) -> None:
-    """Record the time limit of ``runs.csv`` in ``path`` (JSON); when resuming, refuse a
-    different one (a table mixing limits would mislead)."""
+    """Record the time limit of ``runs.csv`` and the machine that ran them in ``path`` (JSON;
+    ``bench-report`` states that machine); when resuming, refuse a different limit (a table
+    mixing limits would mislead)."""
+    from lpo_planner.bench.timing import machine_description
+
     if resuming and path.exists():
         recorded = json.loads(path.read_text()).get("time_limit_s")
         if recorded is not None and abs(recorded - time_limit_s) > 1e-9:
@@ -223,7 +226,8 @@ def _check_time_limit(path: Path, time_limit_s: float, resuming: bool) -> None:
                 f"cannot resume {path.parent}: its runs used a "
                 f"{recorded} s limit, not {time_limit_s} s"
             )
-    path.write_text(json.dumps({"time_limit_s": time_limit_s}) + "\n")
+    record = {"time_limit_s": time_limit_s, "machine": machine_description()}
+    path.write_text(json.dumps(record) + "\n")
 
 
 def read_runs(path: Path) -> list[RunRecord]:
