@@ -12,7 +12,7 @@
     # planner of requests with an empty planner field: lcbirrt_lpo, lcbirrt, latent_sampling, cbirrt2, precomputed_graph
     default_planner: lcbirrt_lpo
     # per-scenario default planners, 'scenario=planner', overriding default_planner
-    scenario_planners: [panda_dual=cbirrt2, panda_dual_orientation=cbirrt2]
+    scenario_planners: [panda_dual=cbirrt2, panda_dual_orientation=cbirrt2, ur5_orientation=cbirrt2]
     # per-scenario validity networks of the learned planners, 'scenario=head': default, or geometry (the dual-arm models' more accurate, slower head)
     scenario_validity_heads: ['']
     # LPO on every lpo_interval-th REACHED event when a request says 0

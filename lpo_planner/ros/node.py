@@ -173,7 +173,7 @@ PARAMETERS = {
         _text(f"planner of requests with an empty planner field: {', '.join(SERVICE_PLANNERS)}"),
     ),
     "scenario_planners": (
-        ["panda_dual=cbirrt2", "panda_dual_orientation=cbirrt2"],
+        ["panda_dual=cbirrt2", "panda_dual_orientation=cbirrt2", "ur5_orientation=cbirrt2"],
         _text("per-scenario default planners, 'scenario=planner', overriding default_planner"),
     ),
     "scenario_validity_heads": (
