@@ -72,6 +72,18 @@ def test_learned_planner_solves_a_committed_problem(setup, name):
     assert result.trajectory is not None and np.all(np.diff(result.trajectory.times_s) > 0)
 
 
+def test_the_ur5_models_guide_lcbirrt_lpo_to_a_verified_path():
+    """The second robot's shipped models (a UR5 holding a cup upright): LCBiRRT-LPO solves a
+    committed problem and the path passes the independent check (constraint, limits, Coal)."""
+    scenario = load_scenario("ur5_orientation")
+    models = load_models(MODELS / "ur5_orientation", scenario)
+    problem, planner = _planner((scenario, models), 2)
+    result = planner.plan(problem.start, problem.goal, problem.condition, time_limit_s=30, seed=0)
+    assert result.status is PlanStatus.SOLVED, result.message
+    independent_check(scenario, problem, result.path)
+    assert result.trajectory is not None and result.trajectory.check_limits()
+
+
 def test_move_node_z_moves_a_colliding_waypoint_out_of_collision(setup):
     scenario, _ = setup
     problem, planner = _planner(setup, 0)

@@ -33,7 +33,7 @@ CASES = {  # scenario: (committed problem, planner the node uses by default for 
     "panda_orientation": (3, "lcbirrt_lpo"),
     "panda_dual": (1, "cbirrt2"),
     "panda_dual_orientation": (1, "cbirrt2"),
-    "ur5_orientation": (2, "lcbirrt_lpo"),
+    "ur5_orientation": (2, "cbirrt2"),
 }
 FINE = 4
 """Maps are published at 1/FINE of the model cell (the node resamples them for the networks)."""
