@@ -5,7 +5,7 @@ VENV_PYTHON := .venv/bin/python
 # Extra pytest arguments, e.g. make test PYTEST_ARGS="-k conversions -x"
 PYTEST_ARGS ?=
 
-.PHONY: setup test demo models lint format
+.PHONY: setup test demo models lint format bench-tiers
 
 # Create / update .venv (fast when nothing changed).
 setup:
@@ -16,6 +16,11 @@ test: setup
 
 demo: setup
 	bash scripts/demo.sh
+
+# The tier benchmark of BENCHMARKS.md: every row on every tier, two processes, then the tables
+# into benchmarks/ (hours on 2 cores; resumable: rerun after a stop).
+bench-tiers: setup
+	bash scripts/bench_tiers.sh
 
 # ruff (ruff.toml): `lint` checks as test/test_lint.py does; `format` rewrites the tree to pass it.
 lint: setup

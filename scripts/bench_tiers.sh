@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The tier benchmark of BENCHMARKS.md (make bench-tiers): every planner row on every tier
+# (standard problems 0-29, every committed hard and foreign problem; OMPL on fewer), seed 0,
+# 20 s per run, in two processes of one torch thread each (one per core of a 2-core machine),
+# then the tables into benchmarks/. Long: hours on 2 cores (BENCHMARKS.md states the last run's).
+# Resumable: rerun after a stop and each process keeps the runs already in its runs.csv.
+# Usage: scripts/bench_tiers.sh [RUNS_DIR]   (default bench_tiers/, not committed)
+# Run scripts/setup.sh first (make bench-tiers does).
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+runs=${1:-bench_tiers}
+lp=.venv/bin/lpo-planner
+rows=(cbirrt2 precomputed_graph latent_sampling lcbirrt lcbirrt_lpo)
+all=(--planner "${rows[@]}" --time-limit 20 --resume --no-progress)
+orientation=panda_orientation
+dual=(panda_dual panda_dual_orientation)
+mkdir -p "$runs"
+
+bench() {  # OUT ARGS...: one resumable bench run into RUNS_DIR/OUT
+  local out=$1
+  shift
+  "$lp" bench "$@" --out "$runs/$out" >"$runs/$out.log" 2>&1
+}
+
+# The two processes, balanced by the last run's times (the hard tier costs most).
+(
+  bench hard_a --tier hard --scenario "$orientation" panda_dual --problems 50 "${all[@]}"
+  bench foreign_a --tier foreign --scenario panda_dual_orientation --problems 50 "${all[@]}"
+  bench ompl_a --tier standard --scenario "$orientation" --planner ompl_rrtconnect \
+    --problems 30 --time-limit 20 --resume --no-progress
+) &
+first=$!
+(
+  bench hard_b --tier hard --scenario panda_dual_orientation --problems 50 "${all[@]}"
+  bench standard --tier standard --problems 30 "${all[@]}" \
+    --scenario "$orientation" "${dual[@]}"
+  bench foreign_b --tier foreign --scenario "$orientation" panda_dual --problems 50 "${all[@]}"
+  bench ompl_b --tier hard foreign --scenario "$orientation" --planner ompl_rrtconnect \
+    --problems 15 --time-limit 20 --resume --no-progress
+  bench ompl_c --tier standard hard foreign --scenario "${dual[@]}" \
+    --planner ompl_rrtconnect --problems 3 --time-limit 20 --resume --no-progress
+) &
+second=$!
+status=0
+wait "$first" || status=1
+wait "$second" || status=1
+if [ "$status" -ne 0 ]; then
+  echo "a bench process failed: see $runs/*.log" >&2
+  exit 1
+fi
+"$lp" bench-report "$runs"/*/runs.csv --out benchmarks
