@@ -2,7 +2,9 @@
 # The tier benchmark of BENCHMARKS.md (make bench-tiers): every planner row on every tier
 # (standard problems 0-29, every committed hard and foreign problem; OMPL on fewer), seed 0,
 # 20 s per run, in two processes of one torch thread each (one per core of a 2-core machine),
-# then the tables into benchmarks/. Long: hours on 2 cores (BENCHMARKS.md states the last run's).
+# then the node's planner (LCBiRRT-LPO, interval 5) alone at 60 s on the hard and foreign tiers;
+# the tables into benchmarks/ and benchmarks/at_60s/. Long: hours on 2 cores (BENCHMARKS.md
+# states the last run's).
 # Resumable: rerun after a stop and each process keeps the runs already in its runs.csv.
 # Usage: scripts/bench_tiers.sh [RUNS_DIR]   (default bench_tiers/, not committed)
 # Run scripts/setup.sh first (make bench-tiers does).
@@ -48,4 +50,22 @@ if [ "$status" -ne 0 ]; then
   echo "a bench process failed: see $runs/*.log" >&2
   exit 1
 fi
-"$lp" bench-report "$runs"/*/runs.csv --out benchmarks
+# The node's planner at the 60 s bar on the hard and foreign tiers, one tier per process.
+bench lpo_60s_hard --tier hard --planner lcbirrt_lpo_i5 --problems 50 --time-limit 60 \
+  --resume --no-progress &
+first=$!
+bench lpo_60s_foreign --tier foreign --planner lcbirrt_lpo_i5 --problems 50 --time-limit 60 \
+  --resume --no-progress &
+second=$!
+wait "$first" || status=1
+wait "$second" || status=1
+if [ "$status" -ne 0 ]; then
+  echo "a bench process failed: see $runs/*.log" >&2
+  exit 1
+fi
+at_20s=()
+for f in "$runs"/*/runs.csv; do
+  case $f in */lpo_60s_*) ;; *) at_20s+=("$f") ;; esac
+done
+"$lp" bench-report "${at_20s[@]}" --out benchmarks
+"$lp" bench-report "$runs"/lpo_60s_*/runs.csv --out benchmarks/at_60s
