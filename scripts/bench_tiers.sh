@@ -6,11 +6,12 @@
 # the tables into benchmarks/ and benchmarks/at_60s/. Long: hours on 2 cores (BENCHMARKS.md
 # states the last run's).
 # Resumable: rerun after a stop and each process keeps the runs already in its runs.csv.
-# Usage: scripts/bench_tiers.sh [RUNS_DIR]   (default bench_tiers/, not committed)
+# Usage: scripts/bench_tiers.sh [RUNS_DIR [a|b]]   (RUNS_DIR default bench_tiers/, not committed)
 # Run scripts/setup.sh first (make bench-tiers does).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 runs=${1:-bench_tiers}
+only=${2:-}  # a or b: that process's runs alone (e.g. on a core freed early), no report
 lp=.venv/bin/lpo-planner
 rows=(cbirrt2 precomputed_graph latent_sampling lcbirrt lcbirrt_lpo)
 all=(--planner "${rows[@]}" --time-limit 20 --resume --no-progress)
@@ -25,14 +26,13 @@ bench() {  # OUT ARGS...: one resumable bench run into RUNS_DIR/OUT
 }
 
 # The two processes, balanced by the last run's times (the hard tier costs most).
-(
+group_a() {
   bench hard_a --tier hard --scenario "$orientation" panda_dual --problems 50 "${all[@]}"
-  bench foreign_a --tier foreign --scenario panda_dual_orientation --problems 50 "${all[@]}"
   bench ompl_a --tier standard --scenario "$orientation" --planner ompl_rrtconnect \
     --problems 30 --time-limit 20 --resume --no-progress
-) &
-first=$!
-(
+  bench foreign_a --tier foreign --scenario panda_dual_orientation --problems 50 "${all[@]}"
+}
+group_b() {
   bench hard_b --tier hard --scenario panda_dual_orientation --problems 50 "${all[@]}"
   bench standard --tier standard --problems 30 "${all[@]}" \
     --scenario "$orientation" "${dual[@]}"
@@ -41,7 +41,14 @@ first=$!
     --problems 15 --time-limit 20 --resume --no-progress
   bench ompl_c --tier standard hard foreign --scenario "${dual[@]}" \
     --planner ompl_rrtconnect --problems 3 --time-limit 20 --resume --no-progress
-) &
+}
+case $only in
+  a) group_a; exit 0 ;;
+  b) group_b; exit 0 ;;
+esac
+group_a &
+first=$!
+group_b &
 second=$!
 status=0
 wait "$first" || status=1
@@ -50,6 +57,7 @@ if [ "$status" -ne 0 ]; then
   echo "a bench process failed: see $runs/*.log" >&2
   exit 1
 fi
+
 # The node's planner at the issue's 60 s bar on the hard and foreign tiers, one tier per process.
 bench lpo_60s_hard --tier hard --planner lcbirrt_lpo_i5 --problems 50 --time-limit 60 \
   --resume --no-progress &
