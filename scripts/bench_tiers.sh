@@ -64,12 +64,12 @@ in_parallel group_a group_b
 
 # The node's planner at the 60 s bar on the hard and foreign tiers, one tier per process.
 lpo_60s_hard() {
-  bench lpo_60s_hard --tier hard --planner lcbirrt_lpo_i5 --problems 50 --time-limit 60 \
-    --resume --no-progress
+  bench lpo_60s_hard --tier hard --scenario "$orientation" "${dual[@]}" \
+    --planner lcbirrt_lpo_i5 --problems 50 --time-limit 60 --resume --no-progress
 }
 lpo_60s_foreign() {
-  bench lpo_60s_foreign --tier foreign --planner lcbirrt_lpo_i5 --problems 50 --time-limit 60 \
-    --resume --no-progress
+  bench lpo_60s_foreign --tier foreign --scenario "$orientation" "${dual[@]}" \
+    --planner lcbirrt_lpo_i5 --problems 50 --time-limit 60 --resume --no-progress
 }
 in_parallel lpo_60s_hard lpo_60s_foreign
 runs_20s=()
