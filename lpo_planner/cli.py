@@ -52,6 +52,14 @@ def cmd_bench_core(args: argparse.Namespace) -> int:
     return 0
 
 
+def bench_scenarios(tiers: list[str]) -> list[str]:
+    """The scenarios ``bench`` runs by default: those with a committed problem set of every tier
+    in ``tiers`` (the UR5 has no hard or foreign tier), in ``SCENARIO_NAMES`` order."""
+    from lpo_planner.scenarios.problems import problem_set_path
+
+    return [s for s in SCENARIO_NAMES if all(problem_set_path(s, t).exists() for t in tiers)]
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
 
     import torch
@@ -75,8 +83,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if args.time_limit is not None
         else (QUICK_TIME_LIMIT_S if args.quick else DEFAULT_TIME_LIMIT_S)
     )
+    scenarios = args.scenario or bench_scenarios(args.tier)
+    if not scenarios:
+        raise SystemExit(f"no scenario has committed problems of every tier {args.tier}")
     config = BenchConfig(
-        scenarios=tuple(args.scenario),
+        scenarios=tuple(scenarios),
         rows=tuple(args.planner or ()),
         problems=problems,
         time_limit_s=limit,
@@ -660,7 +671,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_bench_core)
     p = sub.add_parser("bench", help="benchmark the planners (and OMPL) on the committed problems")
-    p.add_argument("--scenario", nargs="+", default=list(SCENARIO_NAMES))
+    p.add_argument(
+        "--scenario",
+        nargs="+",
+        default=None,
+        help="scenarios (default: every scenario with committed problems of every chosen tier)",
+    )
     p.add_argument(
         "--planner",
         nargs="+",

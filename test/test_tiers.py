@@ -165,6 +165,17 @@ def test_a_runs_file_from_before_the_profile_columns_still_reads(tmp_path):
     assert run.tier == "standard" and run.collision_checks == 0
 
 
+def test_the_bench_runs_by_default_the_scenarios_that_have_the_tier():
+    from lpo_planner.cli import bench_scenarios
+    from lpo_planner.scenarios.problems import problem_set_path
+
+    hard = bench_scenarios(["hard"])
+    assert {"panda_orientation", "panda_dual", "panda_dual_orientation"} <= set(hard)
+    assert "ur5_orientation" in bench_scenarios(["standard"])
+    assert "ur5_orientation" not in bench_scenarios(["standard", "hard"])
+    assert all(problem_set_path(s, "hard").exists() for s in hard)
+
+
 def test_an_unknown_tier_is_refused_by_the_bench_command():
     with pytest.raises(SystemExit):
         main(["bench", "--tier", "easy", "--problems", "1"])
